@@ -1,0 +1,186 @@
+"""The coupled discrete-time aeroelastic system (eqs 29–34).
+
+State layout (owned by :class:`StateLayout`; nobody else slices the state):
+
+    x = [ s (aerodynamic states) | ξ̇ = (q̇_1..q̇_N, β̇) | ξ = (q_1..q_N, β) ]
+
+Time step Δt = Δx/U (a wake vortex moves one element per step).  Structure:
+trapezoidal rule (Crank–Nicolson / Newmark average acceleration), second order,
+A-stable and energy conserving for the undamped linear structure:
+
+    M (ξ̇ⁿ⁺¹ - ξ̇ⁿ) + Δt/2 C (ξ̇ⁿ⁺¹ + ξ̇ⁿ) + Δt/2 K (ξⁿ⁺¹ + ξⁿ) = Δt (Q^{n+½} + f_NL^{n+½})
+    ξⁿ⁺¹ - ξⁿ = Δt/2 (ξ̇ⁿ⁺¹ + ξ̇ⁿ)
+
+with the wing loads of eq 25 at t+½ (Q = ρU² (Fp γ̂ⁿ⁺¹ + Fm γ̂ⁿ)), the slender-body
+added mass, gyroscopic and Munk terms in M, C, K, and the lattice advanced by
+its own recursion (full, or eq 34 in the consistent form of ``aero.rom``) with
+ŵ = E (ξ̇, ξ) (eq 30): ŵ = ψ_c ξ̇/U + ∂ψ_c/∂x ξ at the collocation points.
+
+Written as L1 xⁿ⁺¹ = L0 xⁿ + S Δt f_NL, the system is xⁿ⁺¹ = Φ xⁿ + Γ f_NL^{n+½}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import scipy.linalg as sla
+
+from .aero.slender_body import slender_body_matrices
+from .model import AeroelasticModel
+
+__all__ = ["StateLayout", "DiscreteSystem", "discrete_system", "structural_matrices"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class StateLayout:
+    """Positions of the state blocks in x."""
+
+    n_aero: int
+    n_modes: int  #: N plate modes
+    has_store: bool
+
+    @property
+    def n_dof(self) -> int:
+        return self.n_modes + int(self.has_store)
+
+    @property
+    def size(self) -> int:
+        return self.n_aero + 2 * self.n_dof
+
+    @property
+    def aero(self) -> slice:
+        return slice(0, self.n_aero)
+
+    @property
+    def velocity(self) -> slice:
+        return slice(self.n_aero, self.n_aero + self.n_dof)
+
+    @property
+    def displacement(self) -> slice:
+        return slice(self.n_aero + self.n_dof, self.size)
+
+    @property
+    def q(self) -> slice:
+        s = self.n_aero + self.n_dof
+        return slice(s, s + self.n_modes)
+
+    @property
+    def q_dot(self) -> slice:
+        return slice(self.n_aero, self.n_aero + self.n_modes)
+
+    @property
+    def beta(self) -> int | None:
+        return self.size - 1 if self.has_store else None
+
+    @property
+    def beta_dot(self) -> int | None:
+        return self.n_aero + self.n_dof - 1 if self.has_store else None
+
+
+def structural_matrices(model: AeroelasticModel, speed: float, linear_spring: bool = True):
+    """M, C, K on ξ including slender-body terms and modal damping.
+
+    ``linear_spring=False`` removes the aft spring k_s a aᵀ (the nonlinear march
+    applies it through the freeplay law instead).
+    """
+    cfg = model.config
+    st = model.structure
+    M = st.mass.copy()
+    K = st.stiffness.copy()
+    if not linear_spring:
+        K -= st.linear_spring()
+    n = st.n_modes
+    C = np.zeros_like(M)
+    C[np.arange(n), np.arange(n)] = 2.0 * cfg.damping.plate_ratio * model.wing.modes.omega
+    if st.has_store:
+        store = st.store
+        # [Z1, β] = T ξ with Z1 = ψ(p1)·q
+        T = np.zeros((2, st.n_dof))
+        T[0, :n] = st.psi_p1
+        T[1, n] = 1.0
+        Ms, Cs, Ks = slender_body_matrices(store, cfg.air.density, speed)
+        M += T.T @ Ms @ T
+        C += T.T @ Cs @ T
+        K += T.T @ Ks @ T
+        wb = 2 * np.pi * store.pitch_frequency_hz
+        C[n, n] += 2.0 * cfg.damping.store_ratio * wb * store.pitch_inertia
+    return M, C, K
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class DiscreteSystem:
+    """xⁿ⁺¹ = Φ xⁿ + Γ f^{n+½} at one airspeed; f acts on ξ (n_dof,)."""
+
+    speed: float
+    dt: float
+    Phi: np.ndarray
+    Gamma: np.ndarray
+    layout: StateLayout
+    linear_spring: bool
+
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.Phi)
+
+    @cached_property
+    def continuous_eigenvalues(self) -> np.ndarray:
+        """λ = ln z / Δt [1/s]."""
+        return np.log(self.eigenvalues().astype(complex)) / self.dt
+
+
+def discrete_system(model: AeroelasticModel, speed: float, aero: str = "rom", linear_spring: bool = True) -> DiscreteSystem:
+    """Assemble Φ and Γ of the coupled system at airspeed ``speed`` [m/s]."""
+    if speed <= 0:
+        raise ValueError("speed: must be positive")
+    wing = model.wing
+    ss = wing.aero(aero)
+    g = wing.lattice.geometry
+    dt = g.dx / speed
+    rho = model.config.air.density
+    n = model.n_dof
+    N = wing.n_modes
+    r = ss.n_states
+    lay = StateLayout(n_aero=r, n_modes=N, has_store=model.has_store)
+    M, C, K = structural_matrices(model, speed, linear_spring)
+    # downwash: ŵ = E1 ξ̇ + E0 ξ
+    E1 = np.zeros((g.n_wing, n))
+    E0 = np.zeros((g.n_wing, n))
+    E1[:, :N] = wing.psi_colloc / speed
+    E0[:, :N] = wing.dpsi_dx_colloc
+    E = np.hstack([E1, E0])  # on θ = [ξ̇, ξ]
+    # loads on ξ: Q = ρU² (Fp γ̂ⁿ⁺¹ + Fm γ̂ⁿ), γ̂ = C s + D E θ
+    Fp = np.zeros((n, wing.lattice.n))
+    Fm = np.zeros_like(Fp)
+    Fp[:N], Fm[:N] = wing.load_plus, wing.load_minus
+    q = rho * speed**2
+    size = lay.size
+    L1 = np.zeros((size, size))
+    L0 = np.zeros((size, size))
+    a, v, d = lay.aero, lay.velocity, lay.displacement
+    th = slice(r, size)
+    # aerodynamic rows
+    L1[a, a] = np.eye(r)
+    L1[a, th] = -ss.G1 @ E
+    L0[a, a] = ss.Z
+    L0[a, th] = ss.G0 @ E
+    # momentum rows (× Δt)
+    L1[v, v] = M + 0.5 * dt * C
+    L1[v, d] = 0.5 * dt * K
+    L0[v, v] = M - 0.5 * dt * C
+    L0[v, d] = -0.5 * dt * K
+    L1[v, a] -= dt * q * Fp @ ss.C
+    L1[v, th] -= dt * q * Fp @ ss.D @ E
+    L0[v, a] += dt * q * Fm @ ss.C
+    L0[v, th] += dt * q * Fm @ ss.D @ E
+    # kinematic rows
+    L1[d, d] = np.eye(n)
+    L1[d, v] = -0.5 * dt * np.eye(n)
+    L0[d, d] = np.eye(n)
+    L0[d, v] = 0.5 * dt * np.eye(n)
+    S = np.zeros((size, n))
+    S[v] = dt * np.eye(n)
+    lu = sla.lu_factor(L1)
+    Phi = sla.lu_solve(lu, L0)
+    Gam = sla.lu_solve(lu, S)
+    return DiscreteSystem(speed=speed, dt=dt, Phi=Phi, Gamma=Gam, layout=lay, linear_spring=linear_spring)

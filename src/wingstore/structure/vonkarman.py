@@ -1,0 +1,193 @@
+"""von Kármán membrane coupling condensed onto the transverse modes (eqs 4, 18–22).
+
+Strains (SPEC §2): ε = ε_L(u, v) + ε_N(w) with ε_N = [½w_x², ½w_y², w_x w_y].
+In-plane inertia is neglected (eqs 21–22 are static), so u, v are slaved to q.
+With w = Σ q_r ψ_r, ε_N = Σ_rs q_r q_s e_rs and, writing η_rs = q_r q_s,
+
+    V_m = ½ A ∫ (ε_L + ε_N)ᵀ C̃ (ε_L + ε_N) dA,      A = E h / (1 - ν²)
+
+is minimised over the in-plane field: u = -K_uu⁻¹ F η, and
+
+    V_N(q) = ½ ηᵀ H η,        H = G - Fᵀ K_uu⁻¹ F           (condensed, PSD)
+
+so that F_N^k = ∂V_N/∂q_k = Σ K_rstk q_r q_s q_t (the paper's cubic force).
+``condensation="exact"`` uses K_uu⁻¹ of the whole P2 membrane FE space;
+``"modal"`` is the paper's truncation to mxy in-plane eigenmodes (eqs 1–2, 21–22),
+K_uu⁻¹ ≈ Σ_m φ_m φ_mᵀ / λ_m, which converges to the exact one as mxy grows.
+
+H is stored as a low-rank factor H = Pᵀ P over the N(N+1)/2 symmetric pairs, so
+the force costs two small GEMMs per batch of cases (``CubicPlateForce``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import eigsh, splu
+from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
+
+from ..config import Plate
+from .plate import INTORDER, PlateModes, skfem_mesh
+
+__all__ = ["CubicPlateForce", "von_karman_force", "membrane_eigen"]
+
+def _constitutive(nu: float) -> np.ndarray:
+    return np.array([[1.0, nu, 0.0], [nu, 1.0, 0.0], [0.0, 0.0, 0.5 * (1.0 - nu)]])
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class CubicPlateForce:
+    """The condensed von Kármán modal force F_N(q) and energy V_N(q).
+
+    ``factor`` P has shape (rank, N, N), symmetric in its last two axes, with
+    V_N = ½ Σ_m (qᵀ P_m q)² and F_N = 2 Σ_m (qᵀ P_m q) P_m q.
+    """
+
+    factor: np.ndarray
+    condensation: str
+    in_plane_modes: int | None
+
+    @property
+    def n_modes(self) -> int:
+        return self.factor.shape[1]
+
+    def stress(self, q: np.ndarray) -> np.ndarray:
+        """Generalised membrane stress N_m = qᵀ P_m q; q (..., N) -> (..., rank)."""
+        return np.einsum("...i,mij,...j->...m", q, self.factor, q, optimize=True)
+
+    def energy(self, q: np.ndarray) -> np.ndarray:
+        """V_N(q) [J]; q (..., N)."""
+        s = self.stress(q)
+        return 0.5 * np.sum(s * s, axis=-1)
+
+    def force(self, q: np.ndarray) -> np.ndarray:
+        """F_N(q) = ∂V_N/∂q, restoring force to be subtracted (eq 18); (..., N)."""
+        q = np.asarray(q, float)
+        n = self.n_modes
+        flat = self.factor.reshape(self.factor.shape[0], n * n)
+        eta = (q[..., :, None] * q[..., None, :]).reshape(q.shape[:-1] + (n * n,))
+        s = eta @ flat.T
+        w = (s @ flat).reshape(q.shape[:-1] + (n, n))
+        return 2.0 * np.einsum("...ij,...j->...i", w, q)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """∂F_N/∂q = 4 Σ_m (P_m q)(P_m q)ᵀ + 2 Σ_m (qᵀP_m q) P_m; (..., N, N)."""
+        Pq = np.einsum("mij,...j->...mi", self.factor, q)
+        s = np.einsum("...mi,...i->...m", Pq, q)
+        return 4.0 * np.einsum("...mi,...mj->...ij", Pq, Pq) + 2.0 * np.einsum("...m,mij->...ij", s, self.factor)
+
+    def tensor(self) -> np.ndarray:
+        """K_rstk with F_N^k = Σ K_rstk q_r q_s q_t (dense, N⁴; for checks)."""
+        P = self.factor
+        h = np.einsum("mrs,mtk->rstk", P, P)
+        return 2.0 * (h + h.transpose(0, 2, 1, 3) + h.transpose(1, 2, 0, 3)) / 3.0
+
+
+def _membrane_operators(modes: PlateModes):
+    """Scaled membrane stiffness K̃_uu, strain operator L at quadrature points, basis."""
+    mesh = modes.basis.mesh
+    ub = Basis(mesh, ElementVector(ElementTriP2()), intorder=INTORDER)
+    nu = modes.plate.poisson
+    C = _constitutive(nu)
+
+    @BilinearForm
+    def membrane(u, v, w):
+        eu = np.array([u.grad[0][0], u.grad[1][1], u.grad[0][1] + u.grad[1][0]])
+        ev = np.array([v.grad[0][0], v.grad[1][1], v.grad[0][1] + v.grad[1][0]])
+        return np.einsum("ij,i...,j...->...", C, eu, ev)
+
+    K = membrane.assemble(ub)
+    # strain operator: rows = (component, element, qp), cols = membrane DOFs
+    nel, nqp = ub.nelems, ub.X.shape[1]
+    rows, cols, vals = [], [], []
+    for i in range(ub.Nbfun):
+        g = ub.basis[i][0].grad  # (2 comp, 2 deriv, nel, nqp)
+        comps = (g[0][0], g[1][1], g[0][1] + g[1][0])
+        for ci, arr in enumerate(comps):
+            r = (ci * nel + np.arange(nel)[:, None]) * nqp + np.arange(nqp)[None, :]
+            rows.append(r.ravel())
+            cols.append(np.repeat(ub.element_dofs[i], nqp))
+            vals.append(arr.ravel())
+    L = sp.coo_matrix(
+        (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(3 * nel * nqp, ub.N)
+    ).tocsr()
+    a, b = modes.mesh.clamp
+    facets = mesh.facets_satisfying(lambda x: (np.abs(x[1]) < 1e-9) & (x[0] > a - 1e-9) & (x[0] < b + 1e-9))
+    free = ub.complement_dofs(ub.get_dofs(facets))
+    return K, L, ub, free
+
+
+def membrane_eigen(K: sp.spmatrix, ub: Basis, free: np.ndarray, n: int):
+    """In-plane eigenmodes K̃ φ = λ M̃ φ on the free DOFs (the paper's U_m, V_n)."""
+    @BilinearForm
+    def mass(u, v, w):
+        return u[0] * v[0] + u[1] * v[1]
+
+    M = mass.assemble(ub)
+    n = min(n, free.size - 2)
+    lam, vec = eigsh(K[free][:, free], k=n, M=M[free][:, free], sigma=-1e-6, which="LM")
+    return lam, vec
+
+
+def von_karman_force(modes: PlateModes, plate: Plate | None = None) -> CubicPlateForce:
+    """Condense the membrane onto the transverse modes (exact or mxy-modal).
+
+    Parameters
+    ----------
+    modes
+        Mass-normalised transverse modes ψ_k.
+    plate
+        Material and condensation options (default ``modes.plate``).
+    """
+    plate = plate or modes.plate
+    c = modes.planform.root_chord
+    K, L, ub, free = _membrane_operators(modes)
+    C = _constitutive(plate.poisson)
+    wb = modes.basis
+    n = modes.n_modes
+    # mode gradients at quadrature points, scaled coordinates: (n, 2, nel, nqp)
+    grads = np.array([wb.interpolate(modes.vectors[:, k]).grad for k in range(n)])
+    gx = grads[:, 0].reshape(n, -1)
+    gy = grads[:, 1].reshape(n, -1)
+    iu, ju = np.triu_indices(n)
+    # e_rs for unique pairs, strain components (3, npairs, nq); off-diagonal pairs count twice in η
+    e = np.stack(
+        [
+            0.5 * gx[iu] * gx[ju],
+            0.5 * gy[iu] * gy[ju],
+            0.5 * (gx[iu] * gy[ju] + gx[ju] * gy[iu]),
+        ]
+    )
+    mult = np.where(iu == ju, 1.0, 2.0)
+    e = e * mult[None, :, None]
+    dx = wb.dx.ravel()  # quadrature weights × Jacobians, scaled area
+    Ce = np.einsum("ij,jpq->ipq", C, e)
+    G = np.einsum("ipq,irq,q->pr", Ce, e, dx)
+    # F = ∫ Lᵀ C̃ e  : (n_u, npairs)
+    W = (Ce * dx[None, None, :]).transpose(0, 2, 1).reshape(-1, iu.size)
+    F = (L.T @ W)[free]
+    Kf = K[free][:, free]
+    if plate.condensation == "exact":
+        KinvF = splu(Kf.tocsc()).solve(F)
+        H = G - F.T @ KinvF
+        mxy = None
+    else:
+        lam, phi = membrane_eigen(K, ub, free, plate.in_plane_modes)
+        proj = phi.T @ F
+        H = G - proj.T @ (proj / lam[:, None])
+        mxy = lam.size
+    H = 0.5 * (H + H.T)
+    # physical scaling: V = (A / (2 c²)) η̂ᵀ H̃ η̂  (gradients were taken in X = x/c)
+    A = plate.youngs_modulus * plate.thickness / (1.0 - plate.poisson**2)
+    H = H * A / c**2
+    w, v = np.linalg.eigh(H)
+    keep = w > w.max() * 1e-12
+    Pu = (v[:, keep] * np.sqrt(w[keep])).T  # (rank, npairs), H = Puᵀ Pu
+    P = np.zeros((Pu.shape[0], n, n))
+    # V = ½ Σ_m (Σ_pairs Pu_mp q_i q_j)²  ->  symmetric P_m with qᵀ P_m q = that sum
+    P[:, iu, ju] = Pu / mult[None, :]
+    P[:, ju, iu] = Pu / mult[None, :]
+    P.setflags(write=False)
+    return CubicPlateForce(factor=P, condensation=plate.condensation, in_plane_modes=mxy)
