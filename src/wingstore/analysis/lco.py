@@ -1,0 +1,142 @@
+"""Limit-cycle metrics of time histories (SPEC §8).
+
+Transient removal: the first ``transient`` fraction of each record (default 0.5)
+is discarded.  On the rest:
+
+* rms (the paper's amplitude: root mean square about zero), peak, and mean;
+* dominant frequency: peak of the Hann-windowed FFT of the de-meaned signal,
+  refined by parabolic interpolation of the log-magnitude;
+* classification rule (stated, testable):
+  - ``diverged``: the engine stopped the case;
+  - ``decayed``: rms of the last quarter of the window < 0.5 × rms of its first
+    quarter, or the wing-tip rms over h < 1e-4;
+  - ``periodic``: upward mean-crossings (Poincaré section ẇ > 0) exist and their
+    peak amplitudes vary by < 5 % (coefficient of variation);
+  - ``quasi-periodic/chaotic`` otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .simulate import TimeHistories
+
+__all__ = ["LCOMetrics", "lco_metrics", "dominant_frequency", "transition_speed"]
+
+
+def dominant_frequency(x: np.ndarray, dt: float) -> float:
+    """Frequency [Hz] of the largest FFT peak of ``x`` (de-meaned, Hann window)."""
+    x = np.asarray(x, float) - np.mean(x)
+    if x.size < 8 or not np.any(x):
+        return 0.0
+    X = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    k = int(np.argmax(X[1:]) + 1)
+    if 1 <= k < X.size - 1:
+        a, b, c = np.log(X[k - 1 : k + 2] + 1e-300)
+        den = a - 2 * b + c
+        k = k + (0.5 * (a - c) / den if den != 0 else 0.0)
+    return float(k / (x.size * dt))
+
+
+def _peaks_cv(x: np.ndarray) -> float:
+    x = x - x.mean()
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    if up.size < 4:
+        return np.inf
+    peaks = np.array([x[a:b].max() for a, b in zip(up[:-1], up[1:])])
+    return float(peaks.std() / max(peaks.mean(), 1e-300))
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LCOMetrics:
+    w_tip_rms_over_h: np.ndarray
+    w_tip_peak_over_h: np.ndarray
+    beta_rms_deg: np.ndarray
+    beta_mean_deg: np.ndarray
+    beta_peak_deg: np.ndarray
+    accel_rms: np.ndarray  #: [m/s²]
+    frequency_hz: np.ndarray  #: dominant frequency of w_tip
+    beta_frequency_hz: np.ndarray
+    classification: list
+
+    def row(self, i: int) -> dict:
+        return {
+            "w_tip_rms_over_h": float(self.w_tip_rms_over_h[i]),
+            "w_tip_peak_over_h": float(self.w_tip_peak_over_h[i]),
+            "beta_rms_deg": float(self.beta_rms_deg[i]),
+            "beta_mean_deg": float(self.beta_mean_deg[i]),
+            "beta_peak_deg": float(self.beta_peak_deg[i]),
+            "accel_rms_m_s2": float(self.accel_rms[i]),
+            "lco_frequency_hz": float(self.frequency_hz[i]),
+            "beta_frequency_hz": float(self.beta_frequency_hz[i]),
+            "classification": self.classification[i],
+        }
+
+
+def lco_metrics(hist: TimeHistories, transient: float = 0.5) -> LCOMetrics:
+    """Metrics of every case of ``hist`` over its steady-state window."""
+    if not 0 <= transient < 1:
+        raise ValueError("transient: fraction must lie in [0, 1)")
+    out = {k: [] for k in ("wr", "wp", "br", "bm", "bp", "ar", "f", "fb", "cls")}
+    for i in range(len(hist)):
+        w = hist.tip_over_h[i]
+        b = hist.beta_deg[i]
+        a = hist.accel[i]
+        dt = hist.dt[i] * hist.record_every
+        s = int(transient * w.size)
+        ww, bb, aa = w[s:], b[s:], a[s:]
+        rms = lambda v: float(np.sqrt(np.mean(v * v))) if v.size else 0.0  # noqa: E731
+        out["wr"].append(rms(ww))
+        out["wp"].append(float(np.abs(ww).max()) if ww.size else 0.0)
+        out["br"].append(rms(bb))
+        out["bm"].append(float(bb.mean()) if bb.size else 0.0)
+        out["bp"].append(float(np.abs(bb).max()) if bb.size else 0.0)
+        out["ar"].append(rms(aa - aa.mean()) if aa.size else 0.0)
+        out["f"].append(dominant_frequency(ww, dt))
+        out["fb"].append(dominant_frequency(bb, dt))
+        if hist.status[i] == "diverged":
+            cls = "diverged"
+        else:
+            q = max(ww.size // 4, 1)
+            first, last = rms(ww[:q] - ww.mean()), rms(ww[-q:] - ww.mean())
+            if out["wr"][-1] < 1e-4 or last < 0.5 * first:
+                cls = "decayed"
+            elif _peaks_cv(ww) < 0.05:
+                cls = "periodic"
+            else:
+                cls = "quasi-periodic/chaotic"
+        out["cls"].append(cls)
+    arr = {k: np.array(v) for k, v in out.items() if k != "cls"}
+    return LCOMetrics(
+        w_tip_rms_over_h=arr["wr"], w_tip_peak_over_h=arr["wp"], beta_rms_deg=arr["br"], beta_mean_deg=arr["bm"],
+        beta_peak_deg=arr["bp"], accel_rms=arr["ar"], frequency_hz=arr["f"], beta_frequency_hz=arr["fb"],
+        classification=out["cls"],
+    )
+
+
+def transition_speed(speeds: np.ndarray, amplitude: np.ndarray, large_fraction: float = 0.3, n_fit: int = 3) -> float | None:
+    """Up: where the extrapolated supercritical amplitude curve meets A = 0 (SPEC §8).
+
+    The supercritical branch is the run of speeds, contiguous up to the highest
+    speed, whose amplitude exceeds ``large_fraction`` of the sweep's maximum; a
+    straight line through its first ``n_fit`` points is extrapolated to A = 0.
+    """
+    u = np.asarray(speeds, float)
+    a = np.asarray(amplitude, float)
+    order = np.argsort(u)
+    u, a = u[order], a[order]
+    big = a > large_fraction * a.max()
+    if not big[-1]:
+        return None
+    start = len(big) - 1
+    while start > 0 and big[start - 1]:
+        start -= 1
+    uu, aa = u[start : start + n_fit], a[start : start + n_fit]
+    if uu.size < 2:
+        return float(uu[0])
+    slope, icpt = np.polyfit(uu, aa, 1)
+    if slope <= 0:
+        return float(uu[0])
+    return float(min(-icpt / slope, uu[0]))
