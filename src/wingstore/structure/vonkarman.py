@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import eigsh, splu
 from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
+from skfem.helpers import dot
 
 from ..config import Plate
 from .plate import INTORDER, PlateModes, skfem_mesh
@@ -123,7 +124,7 @@ def membrane_eigen(K: sp.spmatrix, ub: Basis, free: np.ndarray, n: int):
     """In-plane eigenmodes K̃ φ = λ M̃ φ on the free DOFs (the paper's U_m, V_n)."""
     @BilinearForm
     def mass(u, v, w):
-        return u[0] * v[0] + u[1] * v[1]
+        return dot(u, v)
 
     M = mass.assemble(ub)
     n = min(n, free.size - 2)
