@@ -1,0 +1,80 @@
+"""Coupled system and linear flutter (issue 4)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from wingstore.analysis.flutter import flutter_speed, vg_sweep
+from wingstore.config import Air, ModelConfig
+from wingstore.coupling import discrete_system
+from wingstore.model import build_model
+
+
+def test_zero_speed_reproduces_structure(model_029):
+    """At U → 0 (ρ∞ → 0) the coupled roots are the wing/store natural frequencies (0.1 %)."""
+    cfg = dataclasses.replace(model_029.config, air=Air(density=1e-9))
+    m = build_model(cfg)
+    lam = discrete_system(m, 50.0).continuous_eigenvalues
+    f = np.sort(np.abs(lam.imag[lam.imag > 1.0]) / (2 * np.pi))
+    f0 = m.structure.natural_frequencies()[0]
+    # trapezoidal frequency warping (ωΔt)²/12 is 0.14 % at 42 Hz with Δt = 0.5 ms
+    for fk in f0[:6]:
+        assert np.min(np.abs(f - fk)) / fk < 2e-3
+
+
+def test_time_step_convergence_second_order(model_029):
+    """Structure-only trapezoidal frequency error shrinks 4x when Δt halves."""
+    cfg = dataclasses.replace(model_029.config, air=Air(density=1e-9))
+    m = build_model(cfg)
+    f0 = m.structure.natural_frequencies()[0][3]
+    errs = []
+    for U in (10.0, 20.0):
+        lam = discrete_system(m, U).continuous_eigenvalues
+        f = np.abs(lam.imag) / (2 * np.pi)
+        errs.append(np.min(np.abs(f - f0)))
+    assert 3.0 < errs[0] / errs[1] < 5.0
+
+
+def test_flutter_against_paper(model_029, model_068):
+    """Paper: Uf = 20 m/s at y/c = 0.29 and ≈ 24.6 m/s at 0.68 (experiment 24.4).  We report,
+    not tune: regression bounds of 10 % around our measured 18.33 and 25.66 m/s."""
+    r29 = flutter_speed(model_029)
+    r68 = flutter_speed(model_068)
+    assert abs(r29.speed / 20.0 - 1) < 0.10  # measured -8.4 %
+    assert abs(r68.speed / 24.6 - 1) < 0.10  # measured +4.3 %
+    assert 9.5 < r29.frequency_hz < 12.5 and 7.0 < r68.frequency_hz < 8.5
+    assert r29.frequency_hz > r68.frequency_hz  # flutter frequency falls root -> tip
+    assert r29.resolved and r68.resolved
+
+
+def test_rom_matches_full_lattice_at_068(model_068):
+    rom = flutter_speed(model_068)
+    full = flutter_speed(model_068, speed_range=(20.0, 30.0), aero="full")
+    assert abs(rom.speed / full.speed - 1) < 0.01
+
+
+@pytest.mark.xfail(strict=True, reason="ROM (Ra = 9) flutters at 18.33 m/s, full lattice at 17.48 m/s (+4.9 %): "
+                   "the 11 Hz root at k ≈ 0.75 is beyond the ROM's 2 % band; see docs/validation.md")
+def test_rom_matches_full_lattice_at_029(model_029):
+    rom = flutter_speed(model_029)
+    full = flutter_speed(model_029, speed_range=(12.0, 22.0), aero="full")
+    assert abs(rom.speed / full.speed - 1) < 0.01
+
+
+def test_no_flutter_in_range_is_reported(model_029):
+    r = flutter_speed(model_029, speed_range=(2.0, 10.0))
+    assert r.speed is None and "no flutter" in r.message
+
+
+def test_vg_tracks_structural_roots(model_029):
+    vg = vg_sweep(model_029, np.linspace(2, 30, 15))
+    assert vg.eigenvalues.shape == (15, model_029.n_dof)
+    # one root goes unstable between 18 and 20 m/s, the rest stay damped
+    assert vg.eigenvalues.real[-1].max() > 0 and vg.eigenvalues.real[0].max() < 0.05
+
+
+def test_wing_alone_flutter():
+    r = flutter_speed(build_model(ModelConfig().with_store_span(None)))
+    assert r.store_span is None
+    assert r.speed is None or r.speed > 10
