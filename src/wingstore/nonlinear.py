@@ -86,3 +86,16 @@ class NonlinearForces:
             xs = xi @ a
             out -= self.freeplay.force(xs, gap)[..., None] * a
         return out
+
+    def jacobian(self, xi: np.ndarray, gap) -> np.ndarray:
+        """∂f_NL/∂ξ, (..., n_dof, n_dof) (the freeplay kink taken as one-sided)."""
+        nd = xi.shape[-1]
+        J = np.zeros(xi.shape[:-1] + (nd, nd))
+        N = self.n_modes
+        if self.cubic is not None:
+            J[..., :N, :N] = -self.cubic.jacobian(xi[..., :N])
+        if self.freeplay is not None:
+            a = self.spring_vector
+            active = np.abs(xi @ a) > gap
+            J -= (self.freeplay.stiffness * active)[..., None, None] * np.outer(a, a)
+        return J

@@ -363,10 +363,12 @@ def simulate(
 
 
 def simulate_reference(case: Case, duration: float, config: ModelConfig | None = None, aero: str = "rom",
-                       plate_nonlinearity: bool = True, corrections: int = 2, cubic_tol: float = 1e-4) -> np.ndarray:
+                       plate_nonlinearity: bool = True, corrections: int = 2, cubic_tol: float = 1e-4,
+                       newton_tol: float = 1e-6, return_states: bool = False):
     """Straightforward per-case loop (the benchmark and round-off reference).
 
-    Returns the tip history w_tip/h at every step.
+    Returns the tip history w_tip/h at every step (and the full states with
+    ``return_states``).
     """
     config = config or ModelConfig()
     model = build_model(config.with_store_span(case.store_span))
@@ -380,14 +382,31 @@ def simulate_reference(case: Case, duration: float, config: ModelConfig | None =
     h = config.plate.thickness
     out[0] = model.wing.psi_tip @ x[lay.q] / h
     f_prev = forces(x[lay.displacement], gap)
+    states = np.empty((n + 1, x.size)) if return_states else None
+    if return_states:
+        states[0] = x
     for k in range(1, n + 1):
         xlin = system.Phi @ x
         f = f_prev
         for _ in range(max(1, corrections) + 1):
+            f_old = f
             xn = xlin + system.Gamma @ f
-            f = forces(0.5 * (x[lay.displacement] + xn[lay.displacement]), gap)
+            mid = 0.5 * (x[lay.displacement] + xn[lay.displacement])
+            f = forces(mid, gap)
+        if np.abs(f - f_old).max() > newton_tol * (np.abs(f).max() + 1e-30):
+            base = 0.5 * (x[lay.displacement] + xlin[lay.displacement])
+            Gd = system.Gamma[lay.displacement]
+            for _ in range(20):
+                fk = forces(mid, gap)
+                R = mid - base - 0.5 * Gd @ fk
+                if np.all(np.abs(R) <= 1e-12 * (np.abs(mid).max() + 1e-12)):
+                    break
+                mid = mid - np.linalg.solve(np.eye(lay.n_dof) - 0.5 * Gd @ forces.jacobian(mid, gap), R)
+            f = forces(mid, gap)
         xn = xlin + system.Gamma @ f
         f_prev = f
         x = xn
         out[k] = model.wing.psi_tip @ x[lay.q] / h
-    return out
+        if return_states:
+            states[k] = x
+    return (out, states) if return_states else out

@@ -1,0 +1,101 @@
+"""Nonlinear march and LCO analysis (issue 5)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from wingstore.analysis.flutter import flutter_speed
+from wingstore.analysis.lco import dominant_frequency, lco_metrics
+from wingstore.analysis.simulate import Case, InitialCondition, paper_ic, simulate, simulate_reference
+from wingstore.config import Air, Freeplay, ModelConfig
+from wingstore.coupling import structural_matrices
+from wingstore.model import build_model
+from wingstore.nonlinear import FreeplayLaw
+
+H = 1.47e-3
+
+
+@pytest.fixture(scope="module")
+def uf029(model_029):
+    return flutter_speed(model_029)
+
+
+def test_freeplay_law_and_describing_function():
+    law = FreeplayLaw(stiffness=2.0)
+    x = np.linspace(-3, 3, 13)
+    assert np.allclose(law.force(x, 1.0), 2.0 * (x - np.clip(x, -1, 1)))
+    assert np.all(law.force(np.array([-0.5, 0.5]), 1.0) == 0)
+    lit = FreeplayLaw(stiffness=2.0, law="literal")
+    assert lit.force(np.array([1.5]), 1.0)[0] == 3.0
+    # describing function vs numerical first-harmonic projection
+    t = np.linspace(0, 2 * np.pi, 20001)[:-1]
+    for A in (1.2, 2.0, 5.0):
+        f = law.force(A * np.sin(t), 1.0) / 2.0
+        num = 2 * np.mean(f * np.sin(t)) / A
+        assert abs(law.describing_function(A, 1.0) - num) < 1e-4
+
+
+def test_batched_engine_equals_reference_loop():
+    cases = [Case(store_span=0.29, speed=U, gap_ratio=d, ic=paper_ic(i)) for U, d, i in
+             [(15.0, 0.5, 2), (15.0, 1.0, 1), (21.0, 0.0, 1), (21.0, 2.0, 3)]]
+    hist = simulate(cases, duration=0.5)
+    for k, c in enumerate(cases):
+        ref = simulate_reference(c, 0.5)
+        assert np.allclose(hist.tip_over_h[k], ref, rtol=1e-5, atol=1e-6 * np.abs(ref).max())  # float32 records
+
+
+def test_energy_conserved_without_air_and_damping(model_029):
+    """Implicit midpoint with the cubic plate force and freeplay: energy error bounded, O(Δt²)."""
+    cfg = dataclasses.replace(model_029.config, air=Air(density=1e-12), freeplay=Freeplay())
+    m = build_model(cfg)
+    drift = []
+    for U in (20.0, 40.0):
+        case = Case(store_span=0.29, speed=U, gap_ratio=0.5, ic=InitialCondition(tip_over_h=3.0, beta_deg=1.0))
+        _, X = simulate_reference(case, 0.5, config=cfg, return_states=True, corrections=6)
+        from wingstore.coupling import StateLayout
+
+        r = X.shape[1] - 2 * m.n_dof
+        lay = StateLayout(n_aero=r, n_modes=m.wing.n_modes, has_store=True)
+        M, _, K = structural_matrices(m, U, linear_spring=False)
+        v, d = X[:, lay.velocity], X[:, lay.displacement]
+        cubic = m.wing.cubic
+        law = FreeplayLaw(stiffness=m.structure.store.spring)
+        E = (0.5 * np.einsum("ti,ij,tj->t", v, M, v) + 0.5 * np.einsum("ti,ij,tj->t", d, K, d)
+             + cubic.energy(d[:, : m.wing.n_modes]) + law.energy(d @ m.structure.spring_vector, 0.5 * H))
+        drift.append(np.abs(E / E[0] - 1).max())
+    assert drift[0] < 1e-2
+    assert drift[1] < drift[0] / 2.5  # second order: ~4x when Δt halves
+
+
+def test_no_freeplay_decays_below_and_lco_above_flutter(uf029):
+    uf, ff = uf029.speed, uf029.frequency_hz
+    cases = [Case(store_span=0.29, speed=r * uf, gap_ratio=0.0, ic=paper_ic(1)) for r in (0.8, 1.15)]
+    met = lco_metrics(simulate(cases, duration=8.0))
+    assert met.classification[0] == "decayed"
+    assert met.w_tip_rms_over_h[0] < 1e-4
+    assert met.classification[1] in ("periodic", "quasi-periodic/chaotic")
+    assert 0.1 < met.w_tip_rms_over_h[1] < 100  # finite: limited by the plate nonlinearity
+    assert abs(met.frequency_hz[1] / ff - 1) < 0.15
+
+
+@pytest.mark.parametrize("ratio", [0.5, 0.9])
+def test_store_rests_near_gap_edge(uf029, ratio):
+    """d = 0.5 at y/c = 0.29, I.C.1: inside the gap the Munk moment is unopposed, so the store drifts
+    to a gap edge and vibrates about a rest point near ±δ/e2 = 0.42° (paper: 0.428°); 15 %."""
+    hist = simulate([Case(store_span=0.29, speed=ratio * uf029.speed, gap_ratio=0.5, ic=paper_ic(1))], duration=8.0)
+    met = lco_metrics(hist)
+    rest = np.degrees(0.5 * H / 0.1)
+    assert abs(abs(met.beta_mean_deg[0]) / rest - 1) < 0.15
+
+
+def test_divergence_is_a_status_not_nan():
+    hist = simulate([Case(store_span=0.29, speed=40.0, ic=paper_ic(1))], duration=3.0, plate_nonlinearity=False)
+    assert hist.status[0] == "diverged"
+    assert np.all(np.isfinite(hist.tip_over_h[0]))
+
+
+def test_dominant_frequency_interpolates():
+    dt = 1e-3
+    t = np.arange(5000) * dt
+    assert abs(dominant_frequency(np.sin(2 * np.pi * 9.3 * t), dt) - 9.3) < 0.02
