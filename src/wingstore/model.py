@@ -67,6 +67,9 @@ def _aero(wing: WingModel, kind: str) -> AeroStateSpace:
         return full_state_space(wing.lattice)
     if kind not in ("rom", "rom-nocorr"):
         raise ConfigError(f"aero: unknown aerodynamic model {kind!r} (rom, rom-nocorr, full)")
+    if wing.lattice.geometry.alpha >= 1.0:
+        raise ConfigError("alpha: the ROM's static correction needs alpha < 1 (with alpha = 1 the steady wake "
+                          "problem (A + B) is singular); use the full lattice for alpha = 1")
     ra = wing.config.rom.n_modes
     if ra > wing.lattice.n:
         raise ConfigError(f"n_modes: Ra = {ra} is larger than the lattice ({wing.lattice.n} vortices)")
