@@ -1,0 +1,58 @@
+"""Command-line interface: JSON outputs, one-line errors, NetCDF round trip."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "wingstore.cli", *args], capture_output=True, text=True, timeout=300)
+
+
+def test_modes_json():
+    r = run("modes", "--store-span", "0.29", "--json", "--quiet")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["plate_frequencies_hz"]) >= 10 and len(out["wing_store_frequencies_hz"]) >= 4
+    assert abs(out["store_pitch_frequency_hz"] - 14.85) < 0.01
+
+
+@pytest.mark.parametrize("args,name", [
+    (("modes", "--thickness", "-1"), "thickness"),
+    (("modes", "--store-span", "1.2"), "span"),
+    (("modes", "--n-modes", "0"), "n_modes"),
+    (("modes", "--clamp-length", "0.5"), "clamp_length"),
+    (("aero", "--km", "1"), "km"),
+    (("aero", "--alpha", "1.5"), "alpha"),
+    (("aero", "--wake-rows", "-3"), "wake_rows"),
+    (("aero", "--rom-modes", "1000"), "rom_modes"),
+])
+def test_bad_input_one_line(args, name):
+    r = run(*args, "--quiet")
+    assert r.returncode != 0
+    lines = [ln for ln in r.stderr.strip().splitlines() if ln]
+    assert len(lines) == 1 and name in lines[0] and "Traceback" not in r.stderr
+
+
+def test_flutter_list_and_simulate_save(tmp_path):
+    r = run("flutter", "--store-span", "0.68,none", "--json", "--quiet")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert isinstance(out, list) and out[0]["store_span"] == 0.68 and out[1]["store_span"] is None
+    nc = tmp_path / "run.nc"
+    r = run("simulate", "--store-span", "0.29", "--gap", "0.5", "--speed", "15", "--duration", "1", "--json",
+            "--quiet", "--save", str(nc))
+    assert r.returncode == 0, r.stderr
+    res = json.loads(r.stdout)
+    for key in ("status", "flutter_speed_m_s", "speed_m_s", "w_tip_rms_over_h", "beta_rms_deg", "beta_mean_deg",
+                "lco_frequency_hz"):
+        assert key in res
+    import xarray as xr
+
+    ds = xr.open_dataset(nc)
+    for v in ds.data_vars:
+        assert "units" in ds[v].attrs and "long_name" in ds[v].attrs
+    assert np.isfinite(ds.w_tip_over_h.values).any()
