@@ -73,6 +73,14 @@ def _spans(text: str) -> list[float | None]:
     return out
 
 
+def _emit(out: dict, as_json: bool) -> None:
+    if as_json:
+        _dump(out)
+    else:
+        for k, v in out.items():
+            click.echo(f"{k}: {v}")
+
+
 def _dump(obj) -> None:
     click.echo(json.dumps(obj, indent=2, default=lambda o: o.tolist() if isinstance(o, np.ndarray) else str(o)))
 
@@ -114,11 +122,7 @@ def modes(store_span, thickness, mesh, n_modes, clamp_length, as_json, quiet):
         out["store_span"] = span
         out["wing_store_frequencies_hz"] = [float(f) for f in model.structure.natural_frequencies()[0]]
     out["seconds"] = time.perf_counter() - t0
-    if as_json:
-        _dump(out)
-    else:
-        for k, v in out.items():
-            click.echo(f"{k}: {v}")
+    _emit(out, as_json)
 
 
 @main.command()
@@ -152,11 +156,7 @@ def aero(km, wake_rows, alpha, rom_modes, as_json, quiet):
         "max_abs_eigenvalue": float(np.abs(z.z).max()),
         "alpha": geom.alpha,
     }
-    if as_json:
-        _dump(out)
-    else:
-        for k, v in out.items():
-            click.echo(f"{k}: {v}")
+    _emit(out, as_json)
 
 
 @main.command()
@@ -228,11 +228,7 @@ def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, save, as_
 
         write_histories(hist, save, cfg)
         out["saved"] = save
-    if as_json:
-        _dump(out)
-    else:
-        for k, v in out.items():
-            click.echo(f"{k}: {v}")
+    _emit(out, as_json)
 
 
 if __name__ == "__main__":  # pragma: no cover
