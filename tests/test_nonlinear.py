@@ -8,7 +8,7 @@ import pytest
 from wingstore.analysis.flutter import flutter_speed
 from wingstore.analysis.lco import dominant_frequency, lco_metrics
 from wingstore.analysis.simulate import Case, InitialCondition, paper_ic, simulate, simulate_reference
-from wingstore.config import Air, Freeplay, ModelConfig
+from wingstore.config import Air, Freeplay
 from wingstore.coupling import structural_matrices
 from wingstore.model import build_model
 from wingstore.nonlinear import FreeplayLaw

@@ -11,7 +11,7 @@ import time
 import click
 import numpy as np
 
-from .config import ConfigError, Lattice, ModelConfig, Planform, Plate, ROM
+from .config import ConfigError, Lattice, ModelConfig, Planform, ROM
 
 log = logging.getLogger("wingstore")
 

@@ -94,7 +94,7 @@ class LatticeGeometry:
 
     def all_vortices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x, y1, y2 of every bound/shed segment (wing then wake)."""
-        ns, W = self.n_strips, self.wake_rows
+        W = self.wake_rows
         xw = (self.strip_te[:, None] + self.dx * (np.arange(W)[None, :] + 0.25)).ravel()
         yw = np.repeat(self.strip_y, W, axis=0)
         sy = self.strip_y[self.strip]

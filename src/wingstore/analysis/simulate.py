@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import Freeplay, ModelConfig
+from ..config import ModelConfig
 from ..coupling import DiscreteSystem, discrete_system
 from ..model import AeroelasticModel, build_model
 from ..nonlinear import FreeplayLaw, NonlinearForces, truncate_cubic
@@ -224,7 +224,6 @@ def simulate(
     alive = np.ones((G, m), bool)
     last_ok = np.full((G, m), n_rec - 1)
     d_sl = lay.displacement
-    v_sl = lay.velocity
     b, bd = lay.beta, lay.beta_dot
 
     def fnl(xi):  # xi (G, m, nd) -> (G, m, nd)

@@ -30,7 +30,7 @@ from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
 from skfem.helpers import dot
 
 from ..config import Plate
-from .plate import INTORDER, PlateModes, skfem_mesh
+from .plate import INTORDER, PlateModes
 
 __all__ = ["CubicPlateForce", "von_karman_force", "membrane_eigen"]
 
