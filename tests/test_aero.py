@@ -5,7 +5,8 @@ import pytest
 from scipy.special import hankel2
 
 from wingstore.aero.lattice import delta_lattice, rectangular_lattice, vortex_lattice
-from wingstore.aero.rom import full_state_space, reduced_state_space
+from wingstore.aero.rom import full_state_space
+from wingstore.analysis.rom_accuracy import FLUTTER_K, gaf_errors
 from wingstore.aero.slender_body import body_integrals, slender_body_matrices
 from wingstore.aero.steady import indicial_lift, steady_lift_slope
 from wingstore.config import Lattice, Planform, Store
@@ -81,41 +82,22 @@ def test_theodorsen_plunge(strip_wing, k):
     assert abs(np.degrees(np.angle(L / L_th))) < 2.5
 
 
-def _gaf(wing, ss, theta):
-    dx = wing.lattice.geometry.dx
-    out = []
-    for t in theta:
-        z = np.exp(1j * t)
-        w_in = (1j * t / dx) * wing.psi_colloc + wing.dpsi_dx_colloc
-        g = ss.frequency_response(np.array([t]), w_in)[0]
-        out.append((wing.load_plus * z + wing.load_minus) @ g)
-    return np.array(out)
+def test_rom_reproduces_full_lattice_gafs_over_flutter_range(wing):
+    """Ra = 9 + the (rate-)corrected static correction: within the issue's 2 % up to k = 0.75
+    (measured 1.02 % there); the paper's static-only form and the bare truncation are
+    visibly worse (measured 4.65 % and 49 % at k = 0.75)."""
+    err = gaf_errors(wing, FLUTTER_K)
+    assert err["rom"].max() < 0.02, err["rom"]
+    assert np.all(err["rom-static"] > 2 * err["rom"])
+    assert np.all(err["rom-nocorr"] > 5 * err["rom-static"])
 
 
-def _rom_errors(wing, k):
-    theta = k * wing.lattice.geometry.dx / (Planform().root_chord / 2)
-    full = _gaf(wing, full_state_space(wing.lattice), theta)[:, :3, :3]
-    rom = _gaf(wing, wing.aero("rom"), theta)[:, :3, :3]
-    static = _gaf(wing, reduced_state_space(wing.lattice, wing.eigen, 0), theta)[:, :3, :3]
-    err = np.linalg.norm(rom - full, axis=(1, 2)) / np.linalg.norm(full, axis=(1, 2))
-    err_s = np.linalg.norm(static - full, axis=(1, 2)) / np.linalg.norm(full, axis=(1, 2))
-    return err, err_s
-
-
-def test_rom_reproduces_full_lattice_gafs_low_k(wing):
-    """First three modes' GAFs: Ra = 9 + static correction within 2 % for k = ωb/U ≤ 0.3
-    (covers the y/c = 0.68 flutter root, k ≈ 0.36 at the limit); the static part alone
-    is at least 3x worse."""
-    err, err_s = _rom_errors(wing, np.array([0.05, 0.1, 0.2, 0.3]))
-    assert err.max() < 0.02, err
-    assert np.all(err_s > 3 * err)
-
-
-@pytest.mark.xfail(strict=True, reason="measured 2.4 % at k = 0.4 and 3.7 % at k = 0.6: Ra = 9 does not reach "
-                   "the y/c = 0.29 flutter root (k ≈ 0.75) to 2 %; see docs/validation.md")
-def test_rom_gafs_within_2pc_up_to_k_06(wing):
-    err, _ = _rom_errors(wing, np.array([0.4, 0.6]))
-    assert err.max() < 0.02
+def test_rom_correction_orders(wing):
+    """Moment matching at z = 1: the static correction's error is O(k), the rate
+    correction's O(k²) (halving k from 0.1 to 0.05 divides them by ≈ 2 and ≈ 4)."""
+    err = gaf_errors(wing, np.array([0.05, 0.1]), kinds=("rom", "rom-static"))
+    assert 1.7 < err["rom-static"][1] / err["rom-static"][0] < 2.3
+    assert 3.4 < err["rom"][1] / err["rom"][0] < 4.6
 
 
 def test_slender_body_signs():

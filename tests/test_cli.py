@@ -64,5 +64,5 @@ def test_case_file_sets_the_model_and_its_store_span(tmp_path):
     case.write_text("[store]\nspan_fraction = 0.68\n")
     a = json.loads(run("flutter", "--case", str(case), "--json", "--quiet").stdout)
     b = json.loads(run("flutter", "--case", str(case), "--store-span", "0.29", "--json", "--quiet").stdout)
-    assert a["store_span"] == 0.68 and abs(a["flutter_speed_m_s"] - 25.66) < 0.05
-    assert b["store_span"] == 0.29 and abs(b["flutter_speed_m_s"] - 18.33) < 0.05
+    assert a["store_span"] == 0.68 and abs(a["flutter_speed_m_s"] - 25.65) < 0.05
+    assert b["store_span"] == 0.29 and abs(b["flutter_speed_m_s"] - 17.48) < 0.05

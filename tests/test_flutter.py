@@ -38,10 +38,11 @@ def test_time_step_convergence_second_order(model_029):
 
 def test_flutter_against_paper(model_029, model_068):
     """Paper: Uf = 20 m/s at y/c = 0.29 and ≈ 24.6 m/s at 0.68 (experiment 24.4).  We report,
-    not tune: regression bounds of 10 % around our measured 18.33 and 25.66 m/s."""
+    not tune: regression bounds around our measured 17.48 and 25.65 m/s (the full lattice
+    gives the same, so the 0.29 gap is not the ROM; docs/validation.md)."""
     r29 = flutter_speed(model_029)
     r68 = flutter_speed(model_068)
-    assert abs(r29.speed / 20.0 - 1) < 0.10  # measured -8.4 %
+    assert abs(r29.speed / 20.0 - 1) < 0.15  # measured -12.6 %
     assert abs(r68.speed / 24.6 - 1) < 0.10  # measured +4.3 %
     assert 9.5 < r29.frequency_hz < 12.5 and 7.0 < r68.frequency_hz < 8.5
     assert r29.frequency_hz > r68.frequency_hz  # flutter frequency falls root -> tip
@@ -54,12 +55,16 @@ def test_rom_matches_full_lattice_at_068(model_068):
     assert abs(rom.speed / full.speed - 1) < 0.01
 
 
-@pytest.mark.xfail(strict=True, reason="ROM (Ra = 9) flutters at 18.33 m/s, full lattice at 17.48 m/s (+4.9 %): "
-                   "the 11 Hz root at k ≈ 0.75 is beyond the ROM's 2 % band; see docs/validation.md")
 def test_rom_matches_full_lattice_at_029(model_029):
+    """Ra = 9 + rate correction vs the full lattice at the hardest location (the 11.3 Hz
+    root at k ≈ 0.75): the issue's 1 % (measured 0.00 %); the paper's static-only
+    correction misses by 4.9 %, which the second assertion records."""
     rom = flutter_speed(model_029)
     full = flutter_speed(model_029, speed_range=(12.0, 22.0), aero="full")
+    static = flutter_speed(model_029, aero="rom-static")
     assert abs(rom.speed / full.speed - 1) < 0.01
+    assert abs(rom.frequency_hz / full.frequency_hz - 1) < 0.01
+    assert static.speed / full.speed - 1 > 0.03
 
 
 def test_no_flutter_in_range_is_reported(model_029):
@@ -78,3 +83,15 @@ def test_wing_alone_flutter():
     r = flutter_speed(build_model(ModelConfig().with_store_span(None)))
     assert r.store_span is None
     assert r.speed is None or r.speed > 10
+
+
+def test_flutter_speed_insensitive_to_wake_relaxation_and_length():
+    """The defaults α = 0.99 and 35 wake rows (SPEC §5): Uf at y/c = 0.29 moves by less than
+    1 % for α = 0.95 or 25 rows (measured 0.01 % and 0.5 %), so the paper's choices are
+    converged for flutter.  (With the static-only ROM α = 0.95 moved it 5.9 %, a ROM error.)"""
+    from wingstore.analysis.rom_accuracy import wake_sensitivity
+
+    r = wake_sensitivity(ModelConfig(), spans=(0.29,), alphas=(0.95, 0.99), wake_rows=(25,))
+    ref = r["alpha"][1, 0]
+    assert abs(r["alpha"][0, 0] / ref - 1) < 0.01
+    assert abs(r["wake_rows"][0, 0] / ref - 1) < 0.01

@@ -30,11 +30,12 @@ def test_outputs_present(report):
     assert (out / "report.html").exists()
     for name in summary["data"]:
         assert (out / name).exists(), name
-    pngs = sorted((out / "figures").glob("*.png"))
+    pngs = sorted((out / "figures").glob("fig*.png"))
+    assert (out / "figures" / "aero_rom_accuracy.png").exists()
     # Figs. 3, 4, 5-10 (4 amplitude + 6 history), 11-16, 17, 18-21
     numbers = {int(re.match(r"fig(\d+)_", p.name).group(1)) for p in pngs}
     assert numbers == {3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21}
-    assert len(list((out / "figures").glob("*.pdf"))) == len(pngs)
+    assert len(list((out / "figures").glob("fig*.pdf"))) == len(pngs)
 
 
 def test_every_netcdf_variable_has_units_and_long_name_and_round_trips(report):

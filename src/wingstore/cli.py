@@ -146,9 +146,11 @@ def modes(store_span, thickness, mesh, n_modes, clamp_length, as_json, quiet):
 @click.option("--wake-rows", type=int, default=None, help="Wake elements per strip (default 35).")
 @click.option("--alpha", type=float, default=None, help="Last-wake-element relaxation, 0 < α ≤ 1 (default 0.99).")
 @click.option("--rom-modes", type=int, default=None, help="Retained aerodynamic eigenmodes Ra (default 9).")
+@click.option("--rom-correction", type=click.Choice(["rate", "static", "none"]), default="rate", show_default=True,
+              help="Correction for the truncated modes (static = the paper's eq 34).")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @click.option("--quiet", is_flag=True, help="Only warnings and errors on stderr.")
-def aero(km, wake_rows, alpha, rom_modes, as_json, quiet):
+def aero(km, wake_rows, alpha, rom_modes, rom_correction, as_json, quiet):
     """Vortex-lattice facts: sizes, steady lift slope, eigenvalues, ROM size (SPEC §5–6)."""
     _setup_logging(quiet)
     from .aero.lattice import delta_lattice, vortex_lattice
@@ -161,13 +163,14 @@ def aero(km, wake_rows, alpha, rom_modes, as_json, quiet):
         raise ConfigError(f"rom_modes: Ra = {cfg.rom.n_modes} is larger than the lattice ({geom.n_vortices} vortices)")
     lat = vortex_lattice(geom)
     z = lattice_eigen(lat)
-    rom = reduced_state_space(lat, z, cfg.rom.n_modes)
+    rom = reduced_state_space(lat, z, cfg.rom.n_modes, correction=rom_correction)
     out = {
         "n_wing_vortices": geom.n_wing,
         "n_wake_vortices": geom.n_wake,
         "element_size_m": geom.dx,
         "steady_lift_slope_per_rad": steady_lift_slope(lat, cfg.planform.area),
         "rom_modes": rom.n_states,
+        "rom_correction": rom_correction,
         "rom_eigenvalues": [[float(v.real), float(v.imag)] for v in rom.eigenvalues],
         "max_abs_eigenvalue": float(np.abs(z.z).max()),
         "alpha": geom.alpha,

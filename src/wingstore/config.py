@@ -195,10 +195,13 @@ class ROM:
     """Aerodynamic eigenmode reduction (eqs 32–34)."""
 
     n_modes: int = 9  #: Ra
-    static_correction: bool = True
+    #: the truncated modes: "rate" (static + first-order term, default), "static"
+    #: (the paper's eq 34) or "none"; see ``wingstore.aero.rom``
+    correction: str = "rate"
 
     def __post_init__(self) -> None:
         _require(self.n_modes >= 0, "n_modes", "must be non-negative")
+        _require(self.correction in ("rate", "static", "none"), "correction", "must be 'rate', 'static' or 'none'")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -246,7 +249,7 @@ class ModelConfig:
 class Integrator:
     """Settings of the nonlinear time march (``wingstore.analysis.simulate``)."""
 
-    aero: str = "rom"  #: "rom" (Ra modes + static correction), "rom-nocorr" or "full"
+    aero: str = "rom"  #: "rom" (Ra modes + [rom] correction), "rom-static", "rom-nocorr" or "full"
     plate_nonlinearity: bool = True  #: include the von Kármán force
     corrections: int = 2  #: fixed-point corrections of the midpoint force per step
     newton_tol: float = 1e-6  #: relative change that hands a step to Newton's method
@@ -256,7 +259,7 @@ class Integrator:
     max_beta_deg: float = 45.0  #: divergence bound on |β| [deg]
 
     def __post_init__(self) -> None:
-        _require(self.aero in ("rom", "rom-nocorr", "full"), "aero", "must be 'rom', 'rom-nocorr' or 'full'")
+        _require(self.aero in ("rom", "rom-static", "rom-nocorr", "full"), "aero", "must be 'rom', 'rom-static', 'rom-nocorr' or 'full'")
         _require(self.corrections >= 1, "corrections", "must be at least 1")
         _require(self.newton_tol > 0, "newton_tol", "must be positive")
         _require(0 <= self.cubic_tol < 1, "cubic_tol", "must lie in [0, 1)")

@@ -13,7 +13,8 @@ A-stable and energy conserving for the undamped linear structure:
 
 with the wing loads of eq 25 at t+½ (Q = ρU² (Fp γ̂ⁿ⁺¹ + Fm γ̂ⁿ)), the slender-body
 added mass, gyroscopic and Munk terms in M, C, K, and the lattice advanced by
-its own recursion (full, or eq 34 in the consistent form of ``aero.rom``) with
+its own recursion (full, or eq 34 in the consistent form of ``aero.rom``, whose
+rate correction adds a feedthrough ρU² (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ) to the loads) with
 ŵ = E (ξ̇, ξ) (eq 30): ŵ = ψ_c ξ̇/U + ∂ψ_c/∂x ξ at the collocation points.
 
 Written as L1 xⁿ⁺¹ = L0 xⁿ + S Δt f_NL, the system is xⁿ⁺¹ = Φ xⁿ + Γ f_NL^{n+½}.
@@ -173,6 +174,10 @@ def discrete_system(model: AeroelasticModel, speed: float, aero: str = "rom", li
     L1[v, th] -= dt * q * Fp @ ss.D @ E
     L0[v, a] += dt * q * Fm @ ss.C
     L0[v, th] += dt * q * Fm @ ss.D @ E
+    if ss.R is not None:  # rate correction: Q_c^{n+½} = ρU² (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ)
+        Kc = dt * q * (Fp + Fm) @ ss.R @ E
+        L1[v, th] -= Kc
+        L0[v, th] -= Kc
     # kinematic rows
     L1[d, d] = np.eye(n)
     L1[d, v] = -0.5 * dt * np.eye(n)

@@ -55,7 +55,8 @@ class WingModel:
         return f
 
     def aero(self, kind: str = "rom") -> AeroStateSpace:
-        """``"rom"`` (Ra modes + static correction), ``"rom-nocorr"`` or ``"full"``."""
+        """``"rom"`` (Ra modes + the configured correction), ``"rom-static"`` (the paper's
+        static correction), ``"rom-nocorr"`` or ``"full"``."""
         return _aero(self, kind)
 
     @property
@@ -67,15 +68,16 @@ class WingModel:
 def _aero(wing: WingModel, kind: str) -> AeroStateSpace:
     if kind == "full":
         return full_state_space(wing.lattice)
-    if kind not in ("rom", "rom-nocorr"):
-        raise ConfigError(f"aero: unknown aerodynamic model {kind!r} (rom, rom-nocorr, full)")
+    correction = {"rom": wing.config.rom.correction, "rom-static": "static", "rom-nocorr": "none"}.get(kind)
+    if correction is None:
+        raise ConfigError(f"aero: unknown aerodynamic model {kind!r} (rom, rom-static, rom-nocorr, full)")
     if wing.lattice.geometry.alpha >= 1.0:
         raise ConfigError("alpha: the ROM's static correction needs alpha < 1 (with alpha = 1 the steady wake "
                           "problem (A + B) is singular); use the full lattice for alpha = 1")
     ra = wing.config.rom.n_modes
     if ra > wing.lattice.n:
         raise ConfigError(f"n_modes: Ra = {ra} is larger than the lattice ({wing.lattice.n} vortices)")
-    return reduced_state_space(wing.lattice, wing.eigen, ra, static_correction=(kind == "rom"))
+    return reduced_state_space(wing.lattice, wing.eigen, ra, correction=correction)
 
 
 def _wing_key(config: ModelConfig) -> ModelConfig:
@@ -91,7 +93,10 @@ def _build_wing(key: ModelConfig) -> WingModel:
     if isinstance(wing, WingModel):
         return wing
     wing = _assemble_wing(key)
-    _ = wing.cubic  # part of what the cache saves
+    # part of what the cache saves: every process then works with the same bits (the
+    # solves behind the ROM's static and rate corrections round differently with the
+    # BLAS thread count, and a chaotic LCO amplifies 1e-16 into 1e-8)
+    _ = wing.cubic, wing.lattice.static_inverse, wing.lattice.static_rate
     cache.store(digest, wing)
     return wing
 

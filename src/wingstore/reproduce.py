@@ -5,7 +5,9 @@ Pipeline (each stage writes its NetCDF file into the output directory):
 1. ``frequencies.nc`` — wing/store natural frequencies vs store span (Fig. 3);
    ``modes.nc`` — plate mode shapes.
 2. ``flutter_boundary.nc`` — Uf and flutter frequency vs store span, and the wing
-   alone (Fig. 4); ``vg_029.nc``, ``vg_068.nc`` — V-g / V-f data.
+   alone (Fig. 4); ``vg_029.nc``, ``vg_068.nc`` — V-g / V-f data;
+   ``aero_checks.nc`` — ROM vs full-lattice GAF errors and (full run) Uf vs the
+   aerodynamic model, the wake relaxation α and the wake length.
 3. ``sweep/sweep.nc`` — the nonlinear study, spans x gaps x U/Uf x I.C.1–3
    (Figs. 5, 8–10, 17–20); restartable (``wingstore.sweep``).
 4. ``histories.nc`` — the time histories of Figs. 6, 7, 11–16.
@@ -76,6 +78,9 @@ class Plan:
     beta0_points: int  #: β(0) values over [0, 2]°
     beta0_duration: float  #: [s]
     vg_speeds: int
+    #: Uf under α / wake-length changes and with the full lattice (≈ 40 s; the GAF
+    #: errors of the ROM forms are always computed, they take milliseconds)
+    aero_sensitivity: bool = False
 
 
 def plan(quick: bool = False) -> Plan:
@@ -85,7 +90,7 @@ def plan(quick: bool = False) -> Plan:
         return Plan(spans_linear=15, sweep=Sweep(speed_ratios=ratios, duration=3.0, batch_size=120),
                     history_duration=4.0, beta0_points=11, beta0_duration=3.0, vg_speeds=30)
     return Plan(spans_linear=36, sweep=Sweep(), history_duration=10.0, beta0_points=41, beta0_duration=10.0,
-                vg_speeds=80)
+                vg_speeds=80, aero_sensitivity=True)
 
 
 def _bar(total: int, desc: str, enabled: bool):
@@ -126,6 +131,46 @@ def linear_studies(cfg: ModelConfig, spans: np.ndarray, progress: bool = False):
                                          "flutter frequency of the wing without store"),
     }, coords=coords, attrs=provenance(cfg))
     return fr, fb
+
+
+ALPHAS = (0.95, 0.99, 0.999)
+WAKE_ROWS = (25, 35, 50)
+AERO_FORMS = ("rom", "rom-static", "rom-nocorr")
+
+
+def aero_study(cfg: ModelConfig, sensitivity: bool, progress: bool = False):
+    """Issue-3 checks as data: ROM GAF error vs k per correction form and, with
+    ``sensitivity``, Uf at y_s/c = 0.29, 0.68 for the full lattice, the paper's static-only
+    ROM, each wake relaxation α and each wake length."""
+    from .analysis.flutter import flutter_speed
+    from .analysis.rom_accuracy import FLUTTER_K, gaf_errors, wake_sensitivity
+    from .model import build_model, build_wing
+
+    err = gaf_errors(build_wing(cfg), FLUTTER_K, AERO_FORMS)
+    data = {"gaf_error": (("aero_form", "reduced_frequency"), np.array([err[k] for k in AERO_FORMS]), "1",
+                          "relative GAF error vs the full lattice, first three plate modes (Frobenius)")}
+    coords = {"aero_form": (("aero_form",), np.array(AERO_FORMS), "1",
+                            "ROM form: rom = Ra modes + static + rate correction, rom-static = paper's eq 34, "
+                            "rom-nocorr = truncation only"),
+              "reduced_frequency": (("reduced_frequency",), np.array(FLUTTER_K), "1", "k = omega b / U, b = c/2")}
+    if sensitivity:
+        spans = (0.29, 0.68)
+        with _bar(2, "aero sensitivity", progress) as bar:
+            forms = ("full", "rom", "rom-static")
+            uf = np.array([[flutter_speed(build_model(cfg.with_store_span(s)), (5.0, 40.0), aero=a).speed for s in spans]
+                           for a in forms], dtype=float)
+            bar.update()
+            ws = wake_sensitivity(cfg, spans, ALPHAS, WAKE_ROWS)
+            bar.update()
+        data |= {"flutter_speed_by_form": (("flutter_form", "sens_span"), uf, "m/s", "Uf by aerodynamic model"),
+                 "flutter_speed_by_alpha": (("alpha", "sens_span"), ws["alpha"], "m/s", "Uf vs wake relaxation alpha"),
+                 "flutter_speed_by_wake_rows": (("wake_rows", "sens_span"), ws["wake_rows"], "m/s",
+                                                "Uf vs number of wake rows")}
+        coords |= {"flutter_form": (("flutter_form",), np.array(forms), "1", "aerodynamic model"),
+                   "sens_span": (("sens_span",), np.array(spans), "1", "store location y_s/c"),
+                   "alpha": (("alpha",), np.array(ALPHAS), "1", "wake relaxation of the last wake element"),
+                   "wake_rows": (("wake_rows",), np.array(WAKE_ROWS), "1", "wake rows per strip")}
+    return table_dataset("reduced_frequency", data, coords=coords, attrs=provenance(cfg))
 
 
 def history_cases(uf: dict):
@@ -219,6 +264,12 @@ def summarise(datasets: dict, modes_hz: np.ndarray, cfg: ModelConfig) -> list[di
         i = _nearest(spans, s)
         add(f"flutter speed, y_s/c = {spans[i]:.2f}", PAPER[key], round(float(uf[i]), 2), "m/s",
             "experiment 24.4 m/s" if s == 0.68 else "")
+    aero = datasets.get("aero")
+    if aero is not None and "flutter_speed_by_form" in aero:
+        for s, key in ((0.29, "flutter_speed_029"), (0.68, "flutter_speed_068")):
+            for form, note in (("full", "full lattice (no reduction)"), ("rom-static", "paper's static-only ROM")):
+                add(f"flutter speed, y_s/c = {s:.2f}, {note}", PAPER[key],
+                    round(float(aero["flutter_speed_by_form"].sel(flutter_form=form, sens_span=s)), 2), "m/s")
     ok = np.isfinite(uf)
     inner = ok & (spans <= 0.7)
     add("y_s/c of minimum Uf", PAPER["span_of_min_flutter_speed"], round(float(spans[inner][np.argmin(uf[inner])]), 3))
@@ -292,6 +343,10 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
     timings["linear_s"] = time.perf_counter() - t0
 
     t = time.perf_counter()
+    ds["aero"] = aero_study(cfg, p.aero_sensitivity, progress)
+    timings["aero_s"] = time.perf_counter() - t
+
+    t = time.perf_counter()
     study = Study(model=cfg, sweep=p.sweep)
     ds["sweep"] = run_sweep(study, out / "sweep", workers=workers, progress=progress,
                             uf={s: uf[s] for s in p.sweep.store_spans})
@@ -319,7 +374,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
 
     files = {"modes": "modes.nc", "frequencies": "frequencies.nc", "flutter_boundary": "flutter_boundary.nc",
              "vg_029": "vg_029.nc", "vg_068": "vg_068.nc", "transition": "transition.nc",
-             "histories": "histories.nc", "beta0": "beta0_sweep.nc"}
+             "histories": "histories.nc", "beta0": "beta0_sweep.nc", "aero": "aero_checks.nc"}
     for key, name in files.items():
         write_dataset(ds[key], out / name)
 

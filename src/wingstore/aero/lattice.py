@@ -225,6 +225,12 @@ class VortexLattice:
         return np.linalg.solve(self.A + self.B, self.input_matrix)
 
     @cached_property
+    def static_rate(self) -> np.ndarray:
+        """H1 = (A+B)⁻¹ B (A+B)⁻¹ P: the first-order term of the transfer in u = 1 - z⁻¹
+        about steady flow (see ``aero.rom``), (n_v, n_wing)."""
+        return np.linalg.solve(self.A + self.B, self.B @ self.static_inverse)
+
+    @cached_property
     def input_matrix(self) -> np.ndarray:
         """Places ŵ at collocation points into the n_v equations: (n_v, n_wing)."""
         P = np.zeros((self.n, self.geometry.n_wing))

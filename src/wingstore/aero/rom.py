@@ -17,6 +17,25 @@ A constant downwash thus leaves γ_d at rest: the static part is exact in steady
 flow, and the retained modes carry only the dynamics (the printed eq 34 lacks the
 sign that makes its two right-hand blocks a difference).
 
+Rate correction (first order of the same expansion; ``correction="rate"``, the
+default).  With u = 1 - z⁻¹ the full transfer γ̂ = H(z) ŵ is
+
+    H = (A + B - u B)⁻¹ P = H0 + u H1 + O(u²),   H0 = (A+B)⁻¹ P,  H1 = (A+B)⁻¹ B (A+B)⁻¹ P,
+
+and the retained modes contribute u C_R (I - Z_R)⁻¹ G1_R + O(u²).  The static
+correction matches H0 (the truncated modes at zero frequency) but leaves the
+truncated modes' first-order term R = H1 - C_R (I - Z_R)⁻¹ G1_R out.  Keeping it,
+γ̂_c = R u ŵ ≈ R (ŵⁿ⁺¹ - ŵⁿ) at the half step, adds to the loads
+
+    Q_c^{n+½}/(ρU²) = (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ),
+
+a feedthrough on the structural step with no extra state (the rate of the
+downwash, i.e. an aerodynamic damping and added-mass term of the truncated
+modes).  The ROM then matches the lattice's transfer at z = 1 to second order
+(two moments instead of one).  The terms dropped are O(u²) with u ≈ iωΔt =
+2ik/km: at the paper's km = 15 and k = 0.75, |u| = 0.1.  ``docs/validation.md``
+gives the GAF errors of all three forms (none, static, rate).
+
 Numerics (SPEC §6): the full eigenvector matrix is nearly defective (the wake is a
 shift chain) and is never inverted; left and right eigenvectors come from one
 ``scipy.linalg.eig(..., left=True)`` call and only retained pairs are
@@ -37,7 +56,7 @@ import scipy.linalg as sla
 
 from .lattice import VortexLattice
 
-__all__ = ["LatticeEigen", "lattice_eigen", "AeroStateSpace", "full_state_space", "reduced_state_space"]
+__all__ = ["CORRECTIONS", "LatticeEigen", "lattice_eigen", "AeroStateSpace", "full_state_space", "reduced_state_space"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -57,7 +76,11 @@ def lattice_eigen(lattice: VortexLattice) -> LatticeEigen:
 class AeroStateSpace:
     """Discrete lattice dynamics with downwash input (speed independent):
 
-    sⁿ⁺¹ = Z sⁿ + G1 ŵⁿ⁺¹ + G0 ŵⁿ,    γ̂ⁿ = C sⁿ + D ŵⁿ.
+    sⁿ⁺¹ = Z sⁿ + G1 ŵⁿ⁺¹ + G0 ŵⁿ,    γ̂ⁿ = C sⁿ + D ŵⁿ,
+
+    plus the rate correction R of the truncated modes, which acts on the loads of
+    the step n → n+1 only: Q_c^{n+½}/(ρU²) = (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ) (zero for the
+    full lattice and the static-only forms).
     """
 
     Z: np.ndarray
@@ -67,6 +90,8 @@ class AeroStateSpace:
     D: np.ndarray
     kind: str
     eigenvalues: np.ndarray  #: retained z (complex)
+    R: np.ndarray | None = None  #: rate correction (n_v, n_wing); None = none
+
 
     @property
     def n_states(self) -> int:
@@ -81,6 +106,20 @@ class AeroStateSpace:
             s = np.linalg.solve(z * np.eye(n) - self.Z, (z * self.G1 + self.G0) @ w_hat) if n else 0.0
             out.append(self.C @ s + self.D @ w_hat if n else self.D @ w_hat)
         return np.array(out)
+
+    def generalised_forces(self, theta: np.ndarray, w_hat: np.ndarray, Fp: np.ndarray, Fm: np.ndarray) -> np.ndarray:
+        """Q/(ρU²) = Fp γ̂ⁿ⁺¹ + Fm γ̂ⁿ (+ the rate correction) for ŵⁿ = w_hat e^{iθn}.
+
+        ``w_hat`` (n_wing, M) holds M input shapes; returns (n_θ, N, M) with N the
+        rows of Fp.  The loads are referred to the half step, as in the march.
+        """
+        theta = np.atleast_1d(theta)
+        g = self.frequency_response(theta, w_hat)
+        z = np.exp(1j * theta)[:, None, None]
+        Q = z * (Fp @ g) + Fm @ g
+        if self.R is not None:
+            Q = Q + (z - 1) * ((Fp + Fm) @ self.R @ w_hat)
+        return Q
 
 
 def full_state_space(lattice: VortexLattice) -> AeroStateSpace:
@@ -112,20 +151,32 @@ def retention_order(eig: LatticeEigen, alpha: float) -> np.ndarray:
     return np.argsort(score, kind="stable")
 
 
+CORRECTIONS = ("rate", "static", "none")
+
+
 def reduced_state_space(
     lattice: VortexLattice,
     eig: LatticeEigen,
     n_modes: int,
-    static_correction: bool = True,
+    correction: str = "rate",
 ) -> AeroStateSpace:
-    """Ra retained eigenmodes (+ quasi-static correction) as a real state space.
+    """Ra retained eigenmodes plus a correction for the rest, as a real state space.
 
     Parameters
     ----------
     n_modes
         Ra, the number of real states (a complex pair counts two; if the next
         dominant mode is a pair that would exceed Ra, the next real one is taken).
+    correction
+        ``"rate"`` (static + first-order term, the default), ``"static"`` (the
+        paper's quasi-static correction, eq 34) or ``"none"`` (truncation only).
     """
+    if correction not in CORRECTIONS:
+        raise ValueError(f"correction: must be one of {', '.join(CORRECTIONS)} (got {correction!r})")
+    static_correction = correction != "none"
+    if static_correction and lattice.geometry.alpha >= 1.0:
+        raise ValueError("alpha: the ROM's corrections need alpha < 1 (with alpha = 1 the steady wake problem "
+                         "A + B is singular); use correction='none' or the full lattice")
     nw = lattice.geometry.n_wing
     if n_modes > lattice.n:
         raise ValueError(f"n_modes: Ra = {n_modes} exceeds the lattice size {lattice.n}")
@@ -174,11 +225,15 @@ def reduced_state_space(
             Cr[:, i] = x.real
             zs.append(zj)
             i += 1
+    R = None
     if static_correction:
         G0 = -G1
         D = lattice.static_inverse
+        if correction == "rate":
+            # R = H1 - C_R (I - Z_R)⁻¹ G1_R (module docstring)
+            R = lattice.static_rate - Cr @ np.linalg.solve(np.eye(dim) - Zr, G1)
     else:
         G0 = np.zeros_like(G1)
         D = np.zeros((lattice.n, nw))
-    return AeroStateSpace(Z=Zr, G1=G1, G0=G0, C=Cr, D=D, kind="rom" if static_correction else "rom-nocorr",
-                          eigenvalues=np.array(zs))
+    kind = {"rate": "rom", "static": "rom-static", "none": "rom-nocorr"}[correction]
+    return AeroStateSpace(Z=Zr, G1=G1, G0=G0, C=Cr, D=D, kind=kind, eigenvalues=np.array(zs), R=R)

@@ -162,6 +162,35 @@ def fig_history(hs, figure):
     return fig
 
 
+FORM_LABELS = {"rom": "Ra = 9 + static + rate correction (default)", "rom-static": "Ra = 9 + static correction (eq 34)",
+               "rom-nocorr": "Ra = 9, no correction"}
+
+
+def fig_rom_accuracy(aero):
+    """ROM vs full-lattice GAF error vs k; with the sensitivity data, Uf vs α and wake rows."""
+    sens = "flutter_speed_by_alpha" in aero
+    fig, axes = plt.subplots(1, 3 if sens else 1, figsize=(13 if sens else 5.5, 3.8), squeeze=False)
+    a = axes[0, 0]
+    for form in aero["aero_form"].values:
+        a.semilogy(aero["reduced_frequency"], 100 * aero["gaf_error"].sel(aero_form=form), "o-", ms=3,
+                   label=FORM_LABELS.get(str(form), str(form)))
+    a.axhline(2.0, color="grey", ls="--", lw=0.8)
+    a.set_xlabel("reduced frequency $k = \\omega b/U$")
+    a.set_ylabel("GAF error vs full lattice [%]")
+    a.legend(fontsize=7)
+    a.grid(alpha=0.3, which="both")
+    if sens:
+        for ax, var, coord, label in ((axes[0, 1], "flutter_speed_by_alpha", "alpha", "wake relaxation $\\alpha$"),
+                                      (axes[0, 2], "flutter_speed_by_wake_rows", "wake_rows", "wake rows per strip")):
+            for s in aero["sens_span"].values:
+                ax.plot(aero[coord], aero[var].sel(sens_span=s), "o-", label=f"$y_s/c$ = {s:g}")
+            ax.set_xlabel(label)
+            ax.set_ylabel("flutter speed $U_f$ [m/s]")
+            ax.legend(fontsize=7)
+            ax.grid(alpha=0.3)
+    return fig
+
+
 def make_figures(ds: dict, out_dir) -> list[dict]:
     """Draw and save every figure; returns [{"name", "png", "pdf", "caption"}]."""
     out = Path(out_dir)
@@ -198,6 +227,11 @@ def make_figures(ds: dict, out_dir) -> list[dict]:
     specs.append(("fig21_beta0", lambda: fig21_beta0(ds["beta0"]),
                   "Reproduces Fig. 21: LCO amplitudes vs initial store pitch beta(0) (all else zero) at 26 m/s, "
                   "y_s/c = 0.68."))
+    if "aero" in ds:
+        specs.append(("aero_rom_accuracy", lambda: fig_rom_accuracy(ds["aero"]),
+                      "Beyond the paper: the eigenmode ROM against the full lattice (GAF error of the first three "
+                      "plate modes vs k; dashed: 2 %) and, in the full run, Uf vs the wake relaxation alpha and the "
+                      "wake length."))
     done = []
     for name, draw, caption in specs:
         fig = draw()
