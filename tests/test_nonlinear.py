@@ -175,9 +175,9 @@ def test_poincare_section_of_a_limit_cycle():
 
 def test_lco_under_lattice_refinement():
     """km = 15 -> 20 refines the lattice and the time step (Δt = Δx/U) together.  At y/c = 0.68, U = 1.1 Uf (each
-    lattice its own Uf), d = 0 and 0.5: measured amplitude changes 2.6/2.2 % (km 10 -> 15) and 3.6/3.2 % (15 -> 20),
-    frequency 1.1 % and 1.2 %.  The bounds (5 %, 2 %) hold the default lattice to that level; the changes are not
-    yet shrinking, like the lattice's own slow convergence (CLα 3.409, 3.388, 3.377 for km = 10, 15, 20)."""
+    lattice its own Uf), d = 0 and 0.5: measured amplitude changes 2.5/2.2 % (km 10 -> 15) and 2.1/1.8 % (15 -> 20),
+    frequency 0.8 % and 0.7 %.  The bounds (5 %, 2 %) hold the default lattice to that level; the changes shrink
+    slowly, like the lattice's own convergence (CLα 3.409, 3.388, 3.377 for km = 10, 15, 20)."""
     out = {}
     for km in (15, 20):
         cfg = dataclasses.replace(build_model().config, lattice=dataclasses.replace(build_model().config.lattice, km=km))
