@@ -82,43 +82,54 @@ def _jacobian(xi, P, a, gap, k_s, has_cubic, has_spring, J):
 
 
 @njit(cache=True, fastmath={"contract"})
-def _force_lanes(mid, Pf, a, gaps, k_s, literal, has_cubic, has_spring, out, s):
-    """:func:`_force` for the lanes (columns) of ``mid`` (nd, L).
+def _force_lanes(mid, act, k, Pf, a, gaps, k_s, literal, has_cubic, has_spring, wq, wpq, wfo, s):
+    """:func:`_force` for the lanes ``act[:k]`` of ``mid`` (nd, L); returns their forces as a
+    contiguous (nd, k) view of ``wfo`` (column j is lane ``act[j]``).
 
-    ``Pf`` is the von Kármán factor flattened to (R·N, N): all P_m q of all lanes
-    are one small GEMM (BLAS through ``np.dot``), the rest runs with the lane loop
-    innermost.
+    Only the listed lanes are computed: they are gathered into the first k columns
+    of the work arrays ``wq`` (nd, L), ``wpq`` (R·N, L), ``wfo`` (nd, L), viewed as
+    contiguous (·, k) blocks, so that all P_m q of those lanes are one small GEMM
+    (BLAS through ``np.dot``, ``Pf`` the von Kármán factor flattened to (R·N, N))
+    and every other loop runs over the lanes innermost (SIMD).
     """
-    nd, L = mid.shape
+    nd = mid.shape[0]
     N = Pf.shape[1]
     R = Pf.shape[0] // N
+    qk = wq.ravel()[: nd * k].reshape((nd, k))
+    fk = wfo.ravel()[: nd * k].reshape((nd, k))
     for i in range(nd):
-        for lane in range(L):
-            out[i, lane] = 0.0
+        for j in range(k):
+            qk[i, j] = mid[i, act[j]]
+            fk[i, j] = 0.0
     if has_cubic:
-        q = np.ascontiguousarray(mid[:N])
-        pq = np.dot(Pf, q)  # (R·N, L): P_m q for every m and lane
+        pqk = wpq.ravel()[: R * N * k].reshape((R * N, k))
+        np.dot(Pf, qk[:N], pqk)  # (R·N, k): P_m q for every m and lane
         for m in range(R):
-            for lane in range(L):
-                s[lane] = 0.0
+            for j in range(k):
+                s[j] = 0.0
             for i in range(N):
-                for lane in range(L):
-                    s[lane] += pq[m * N + i, lane] * q[i, lane]
+                for j in range(k):
+                    s[j] += pqk[m * N + i, j] * qk[i, j]
             for i in range(N):
-                for lane in range(L):
-                    out[i, lane] -= 2.0 * s[lane] * pq[m * N + i, lane]
+                for j in range(k):
+                    fk[i, j] -= 2.0 * s[j] * pqk[m * N + i, j]
     if has_spring:
-        for lane in range(L):
-            x = 0.0
-            for i in range(nd):
-                x += a[i] * mid[i, lane]
-            gap = gaps[lane]
+        for j in range(k):
+            s[j] = 0.0
+        for i in range(nd):
+            for j in range(k):
+                s[j] += a[i] * qk[i, j]  # x_s = aᵀξ
+        for j in range(k):
+            x = s[j]
+            gap = gaps[act[j]]
             if literal:
-                f = k_s * x if abs(x) >= gap else 0.0
+                s[j] = k_s * x if abs(x) >= gap else 0.0
             else:
-                f = k_s * (x - min(max(x, -gap), gap))
-            for i in range(nd):
-                out[i, lane] -= f * a[i]
+                s[j] = k_s * (x - min(max(x, -gap), gap))
+        for i in range(nd):
+            for j in range(k):
+                fk[i, j] -= s[j] * a[i]
+    return fk
 
 
 @njit(cache=True, fastmath=False)
@@ -160,23 +171,34 @@ def _newton(x, xlin, mid, Gd, P, a, gap, k_s, literal, has_cubic, has_spring, f,
     work[0] += 1
 
 
-@njit(cache=True, fastmath=False)
-def _record(rec, c, k, x, x_prev, lane, psi_tip, psi_acc, off, d0, N, h, dt, has_store, with_accel):
-    """Sample k of case c from column ``lane``: w_tip/h, ẇ_tip/h, β, β̇ [deg, deg/s], accelerometer [m/s²]."""
-    tip = 0.0
-    tipd = 0.0
-    acc_pt = 0.0
+@njit(cache=True, fastmath={"contract"})
+def _record(rec, cases, alive, k, x, x_prev, psi_tip, psi_acc, off, d0, N, h, dt, has_store, with_accel, buf):
+    """Sample k of every live lane: w_tip/h, ẇ_tip/h, β, β̇ [deg, deg/s], accelerometer [m/s²].
+
+    The sums over modes run with the lane loop innermost, into ``buf`` (3, L).
+    """
+    L = x.shape[1]
+    for r in range(3):
+        for lane in range(L):
+            buf[r, lane] = 0.0
     for i in range(N):
-        tip += psi_tip[i] * x[d0 + i, lane]
-        tipd += psi_tip[i] * x[off + i, lane]
-        acc_pt += psi_acc[i] * (x[off + i, lane] - x_prev[off + i, lane]) / dt
-    rec[0, c, k] = tip / h
-    rec[1, c, k] = tipd / h
-    if has_store:
-        rec[2, c, k] = np.degrees(x[d0 + N, lane])
-        rec[3, c, k] = np.degrees(x[off + N, lane])
-    if with_accel:
-        rec[4, c, k] = acc_pt
+        pt = psi_tip[i]
+        pa = psi_acc[i] / dt
+        for lane in range(L):
+            buf[0, lane] += pt * x[d0 + i, lane]
+            buf[1, lane] += pt * x[off + i, lane]
+            buf[2, lane] += pa * (x[off + i, lane] - x_prev[off + i, lane])
+    for lane in range(L):
+        c = cases[lane]
+        if c < 0 or not alive[lane]:
+            continue
+        rec[0, c, k] = buf[0, lane] / h
+        rec[1, c, k] = buf[1, lane] / h
+        if has_store:
+            rec[2, c, k] = np.degrees(x[d0 + N, lane])
+            rec[3, c, k] = np.degrees(x[off + N, lane])
+        if with_accel:
+            rec[4, c, k] = buf[2, lane]
 
 
 @njit(parallel=True, cache=True, fastmath={"contract"})
@@ -211,9 +233,18 @@ def march(Phi, Gam, unit_group, unit_cases, P, A, gaps, k_s, literal, has_cubic,
         Gm = np.ascontiguousarray(Gam[g])
         Gd = np.ascontiguousarray(Gam[g, d0:d0 + nd, :])
         Pf = np.ascontiguousarray(P.reshape(P.shape[0] * P.shape[1], P.shape[2]))
+        wq = np.empty((nd, L))  # work arrays of _force_lanes
+        wpq = np.empty((Pf.shape[0], L))
+        wfo = np.empty((nd, L))
+        xlin = np.empty((n, L))
+        xn = np.empty((n, L))
+        gf = np.empty((nd, L))
+        act = np.empty(L, dtype=np.int64)
+        scale = np.empty(L)
+        change = np.empty(L)
+        rbuf = np.empty((3, L))
         f = np.empty((nd, L))
         f_old = np.empty((nd, L))
-        f_new = np.empty((nd, L))
         f_prev = np.empty((nd, L))
         f_prev2 = np.empty((nd, L))
         mid = np.empty((nd, L))
@@ -231,42 +262,54 @@ def march(Phi, Gam, unit_group, unit_cases, P, A, gaps, k_s, literal, has_cubic,
                 nsteps = steps[c]
                 for i in range(n):
                     x[i, lane] = X0[c, i]
+        cases_u = unit_cases[u]
+        pt, pa = psi_tip[g], psi_acc[g]
         # record 0 (no acceleration yet) and the first force
-        for lane in range(L):
-            c = unit_cases[u, lane]
-            if c >= 0:
-                _record(rec, c, 0, x, x, lane, psi_tip[g], psi_acc[g], off, d0, N, h, dt, has_store, False)
+        _record(rec, cases_u, alive, 0, x, x, pt, pa, off, d0, N, h, dt, has_store, False, rbuf)
         for i in range(nd):
             for lane in range(L):
                 mid[i, lane] = x[d0 + i, lane]
-        _force_lanes(mid, Pf, a, gl, k_s, literal, has_cubic, has_spring, f_prev, sl)
+        for lane in range(L):
+            act[lane] = lane
+        f_prev[:, :] = _force_lanes(mid, act, L, Pf, a, gl, k_s, literal, has_cubic, has_spring, wq, wpq, wfo, sl)
         f_prev2[:, :] = f_prev
         for step in range(1, nsteps + 1):
-            xlin = np.dot(Ph, x)
+            np.dot(Ph, x, xlin)
             for i in range(nd):
                 for lane in range(L):
                     f[i, lane] = 2.0 * f_prev[i, lane] - f_prev2[i, lane]
             for lane in range(L):
                 done[lane] = not alive[lane]
             for it in range(max(1, corrections) + 1):
-                gf = np.dot(Gd, f)
+                # the lanes still iterating: only their forces are evaluated
+                k = 0
+                for lane in range(L):
+                    if not done[lane]:
+                        act[k] = lane
+                        k += 1
+                if k == 0:
+                    break
+                np.dot(Gd, f, gf)
                 for i in range(nd):
                     r = d0 + i
                     for lane in range(L):
                         mid[i, lane] = 0.5 * (x[r, lane] + xlin[r, lane] + gf[i, lane])
-                _force_lanes(mid, Pf, a, gl, k_s, literal, has_cubic, has_spring, f_new, sl)
+                fk = _force_lanes(mid, act, k, Pf, a, gl, k_s, literal, has_cubic, has_spring, wq, wpq, wfo, sl)
+                for j in range(k):
+                    scale[j] = f_ref
+                    change[j] = 0.0
+                for i in range(nd):
+                    for j in range(k):
+                        v = fk[i, j]
+                        lane = act[j]
+                        scale[j] = max(scale[j], abs(v))
+                        change[j] = max(change[j], abs(v - f[i, lane]))
+                        f[i, lane] = v
                 all_done = True
-                for lane in range(L):
-                    if done[lane]:
-                        continue
+                for j in range(k):
+                    lane = act[j]
                     wl[lane, 0] += 1
-                    scale = f_ref
-                    change = 0.0
-                    for i in range(nd):
-                        scale = max(scale, abs(f_new[i, lane]))
-                        change = max(change, abs(f_new[i, lane] - f[i, lane]))
-                        f[i, lane] = f_new[i, lane]
-                    if change <= newton_tol * scale:
+                    if change[j] <= newton_tol * scale[j]:
                         done[lane] = True
                     else:
                         all_done = False
@@ -279,16 +322,16 @@ def march(Phi, Gam, unit_group, unit_cases, P, A, gaps, k_s, literal, has_cubic,
                             f_old[:, lane], wl[lane])
                     for i in range(nd):
                         f[i, lane] = f_old[i, lane]
-            xn = xlin + np.dot(Gm, f)
+            np.dot(Gm, f, xn)
+            for i in range(n):
+                for lane in range(L):
+                    xn[i, lane] += xlin[i, lane]
             f_prev2[:, :] = f_prev
             f_prev[:, :] = f
             if step % record_every == 0:
-                k = step // record_every
-                for lane in range(L):
-                    c = unit_cases[u, lane]
-                    if c >= 0 and alive[lane]:
-                        _record(rec, c, k, xn, x, lane, psi_tip[g], psi_acc[g], off, d0, N, h, dt, has_store, True)
-            x = xn
+                _record(rec, cases_u, alive, step // record_every, xn, x, pt, pa, off, d0, N, h, dt, has_store, True,
+                        rbuf)
+            x, xn = xn, x
             if step % check == 0:
                 k = step // record_every
                 for lane in range(L):

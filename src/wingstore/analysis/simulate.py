@@ -329,7 +329,8 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
 
     n_rec = int(arr.steps.max()) // record_every + 1
     ncases = arr.X0.shape[0]
-    rec = np.zeros((5, ncases, n_rec), dtype=np.float32)
+    rec = np.empty((5, ncases, n_rec), dtype=np.float32)
+    rec.fill(0.0)  # touch the pages here, not in the parallel kernel (page faults there serialise the threads)
     status = np.zeros(ncases, dtype=np.int64)
     last_ok = np.full(ncases, n_rec - 1, dtype=np.int64)
     work = np.zeros((ncases, 2), dtype=np.int64)
@@ -347,9 +348,23 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
             unit_cases.append(chunk + [-1] * (lanes - len(chunk)))
     unit_group = np.array(unit_group, dtype=np.int64)
     unit_cases = np.array(unit_cases, dtype=np.int64)
-    # slices of units keep progress reports coming without changing any result
+    # slices of units keep progress reports coming without changing any result (one call without a callback);
+    # units are handed to the threads one at a time (they differ in work: iterations, Newton steps)
     n_units = unit_group.size
-    per_call = max(1, min(n_units, 8 * (n_units // 40 + 1)))
+    per_call = n_units if progress is None else max(1, min(n_units, 8 * (n_units // 40 + 1)))
+    from numba import set_parallel_chunksize
+
+    old_chunk = set_parallel_chunksize(1)
+    try:
+        _march_units(march, per_call, n_units, unit_group, unit_cases, arr, P, law, cubic, record_every, check,
+                     h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress)
+    finally:
+        set_parallel_chunksize(old_chunk)
+    return rec, status.astype(bool), last_ok, work
+
+
+def _march_units(march, per_call, n_units, unit_group, unit_cases, arr, P, law, cubic, record_every, check, h,
+                 corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress):
     for start in range(0, n_units, per_call):
         sl = slice(start, min(n_units, start + per_call))
         march(arr.Phi, arr.Gam, unit_group[sl], unit_cases[sl], np.ascontiguousarray(P), arr.A, arr.gaps,
@@ -359,7 +374,6 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
               lay.has_store, rec, status, last_ok, work)
         if progress is not None:
             progress(sl.stop / n_units)
-    return rec, status.astype(bool), last_ok, work
 
 
 def _march_numpy(arr: _Arrays, lay, glist, *, progress, record_every, corrections, newton_tol, max_tip, max_beta, h):
