@@ -1,8 +1,10 @@
 """Throughput of the batched engine vs the per-case reference loop and the machine's GEMM rate.
 
-    python benchmarks/run.py [--json] [--steps-duration 0.5] [--paper-duration 10]
+    python benchmarks/run.py [--json] [--steps-duration 0.5] [--paper-duration 10] [--repeats 3]
 
-All figures are measured in this one run on this machine.  Engines: ``numba`` (the default: compiled per-case
+All figures are measured in this one run on this machine; each throughput and the GEMM rate is the best of
+``--repeats`` repetitions (timeit's convention: the machine is shared and slower runs are interference), and
+``engine_share_of_gemm_median`` gives the same ratio from the medians.  Engines: ``numba`` (the default: compiled per-case
 loops, cases in parallel) and ``numpy`` (batched arrays); the reference is ``simulate_reference``, a plain per-case
 NumPy loop.  ``engine_gflops`` counts the kernel's actual work from its own counters (``kernel_flops``).  ``paper_study_seconds`` marches the paper's whole
 nonlinear study (4 store locations x 5 gaps x 30 speeds x 3 initial conditions) for ``--paper-duration`` seconds
@@ -27,21 +29,22 @@ from wingstore.coupling import discrete_system
 from wingstore.model import build_model
 
 
-def gemm_gflops(n: int = 2000, reps: int = 3) -> tuple[float, int]:
-    """The machine's float64 GEMM rate on all cores (BLAS threads raised to the core count for this call only:
-    importing wingstore makes BLAS single-threaded for the kernel's sake)."""
+def gemm_gflops(n: int = 2000, reps: int = 3) -> tuple[list[float], int]:
+    """The machine's float64 GEMM rate on all cores, one value per repetition (BLAS threads raised to the core
+    count for this call only: importing wingstore makes BLAS single-threaded for the kernel's sake)."""
     from threadpoolctl import threadpool_limits
 
     threads = os.cpu_count() or 1
     a = np.random.rand(n, n)
     b = np.random.rand(n, n)
+    rates = []
     with threadpool_limits(limits=threads, user_api="blas"):
         a @ b
-        t = time.perf_counter()
         for _ in range(reps):
+            t = time.perf_counter()
             a @ b
-        rate = 2 * n**3 * reps / (time.perf_counter() - t) / 1e9
-    return rate, threads
+            rates.append(2 * n**3 / (time.perf_counter() - t) / 1e9)
+    return rates, threads
 
 
 def kernel_flops(model, hist) -> float:
@@ -68,6 +71,9 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--steps-duration", type=float, default=0.5, help="simulated seconds per throughput case")
     ap.add_argument("--paper-duration", type=float, default=10.0)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="repetitions of each throughput and GEMM measurement; the best is reported (the median "
+                         "share too)")
     args = ap.parse_args()
     logging.getLogger("skfem").setLevel(logging.WARNING)
     cfg = ModelConfig()
@@ -76,8 +82,10 @@ def main() -> None:
     U = 25.0
     steps = int(np.ceil(args.steps_duration * U / model.wing.lattice.geometry.dx))
     simulate([Case(store_span=0.68, speed=U)], duration=0.05)  # compile / load the numba kernel
-    gemm, threads = gemm_gflops()
-    res = {"gemm_gflops": gemm, "gemm_threads": threads, "steps": steps}
+    gemm_runs, threads = gemm_gflops(reps=args.repeats)
+    gemm = max(gemm_runs)
+    res = {"gemm_gflops": gemm, "gemm_gflops_runs": gemm_runs, "gemm_threads": threads, "steps": steps,
+           "repeats": args.repeats}
 
     def batch_cases(batch):  # one speed (one linear system), gaps and initial amplitudes varied
         return [Case(store_span=0.68, speed=U, gap_ratio=(k % 5) * 0.5, ic=InitialCondition(tip_over_h=0.001 + 1e-4 * k))
@@ -86,12 +94,18 @@ def main() -> None:
     for engine in ("numba", "numpy"):
         for batch in (1, 100, 1000):
             cases = batch_cases(batch)
-            t = time.perf_counter()
-            hist = simulate(cases, duration=args.steps_duration, engine=engine)
-            dt = time.perf_counter() - t
+            times = []
+            for _ in range(args.repeats):
+                t = time.perf_counter()
+                hist = simulate(cases, duration=args.steps_duration, engine=engine)
+                times.append(time.perf_counter() - t)
+            dt = min(times)
             res[f"{engine}_case_steps_per_s_batch{batch}"] = batch * steps / dt
             if engine == "numba":
-                res[f"engine_gflops_batch{batch}"] = kernel_flops(model, hist) / dt / 1e9
+                flops = kernel_flops(model, hist)
+                res[f"engine_gflops_batch{batch}"] = flops / dt / 1e9
+                if batch == 1000:
+                    res["engine_gflops_batch1000_runs"] = [flops / t / 1e9 for t in times]
     t = time.perf_counter()
     n_ref = 3
     for k in range(n_ref):
@@ -103,6 +117,8 @@ def main() -> None:
     res["numpy_speedup_vs_loop_batch1000"] = res["numpy_case_steps_per_s_batch1000"] / ref_rate
     res["engine_gflops"] = res["engine_gflops_batch1000"]
     res["engine_share_of_gemm"] = res["engine_gflops"] / gemm
+    # the same ratio from the medians of the repetitions (this machine is shared; runs vary by ~±15 %)
+    res["engine_share_of_gemm_median"] = float(np.median(res["engine_gflops_batch1000_runs"]) / np.median(gemm_runs))
     # the paper's study
     spans = (0.29, 0.42, 0.55, 0.68)
     cases = []
@@ -124,6 +140,8 @@ def main() -> None:
         print(json.dumps(res, indent=2))
     else:
         for k, v in res.items():
+            if isinstance(v, list):
+                v = ", ".join(f"{x:.4g}" for x in v)
             print(f"{k:40s} {v:.4g}" if isinstance(v, float) else f"{k:40s} {v}")
 
 

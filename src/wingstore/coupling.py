@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import scipy.linalg as sla
 
 from .aero.slender_body import slender_body_matrices
 from .model import AeroelasticModel
@@ -185,7 +184,9 @@ def discrete_system(model: AeroelasticModel, speed: float, aero: str = "rom", li
     L0[d, v] = 0.5 * dt * np.eye(n)
     S = np.zeros((size, n))
     S[v] = dt * np.eye(n)
-    lu = sla.lu_factor(L1)
-    Phi = sla.lu_solve(lu, L0)
-    Gam = sla.lu_solve(lu, S)
+    # one LU for both right-hand sides.  NumPy's LAPACK, not SciPy's: the numba kernel's BLAS calls go
+    # through SciPy's OpenBLAS, and a SciPy LAPACK call from the main thread just before the parallel
+    # kernel slowed its next call by ~40 % (measured in benchmarks/run.py's setting; NumPy's copy does not)
+    PG = np.linalg.solve(L1, np.hstack([L0, S]))
+    Phi, Gam = np.ascontiguousarray(PG[:, :size]), np.ascontiguousarray(PG[:, size:])
     return DiscreteSystem(speed=speed, dt=dt, Phi=Phi, Gamma=Gam, layout=lay, linear_spring=linear_spring)

@@ -95,11 +95,17 @@ def _force_lanes(mid, act, k, Pf, a, gaps, k_s, literal, has_cubic, has_spring, 
     nd = mid.shape[0]
     N = Pf.shape[1]
     R = Pf.shape[0] // N
-    qk = wq.ravel()[: nd * k].reshape((nd, k))
+    L = mid.shape[1]
     fk = wfo.ravel()[: nd * k].reshape((nd, k))
+    if k == L:  # every lane (act is the identity): no gather
+        qk = mid
+    else:
+        qk = wq.ravel()[: nd * k].reshape((nd, k))
+        for i in range(nd):
+            for j in range(k):
+                qk[i, j] = mid[i, act[j]]
     for i in range(nd):
         for j in range(k):
-            qk[i, j] = mid[i, act[j]]
             fk[i, j] = 0.0
     if has_cubic:
         pqk = wpq.ravel()[: R * N * k].reshape((R * N, k))

@@ -271,17 +271,18 @@ def simulate(
     if progress is not None:
         progress(1.0)
     out = {k: [] for k in ("time", "tip", "tipd", "beta", "betad", "acc", "status")}
+    # the histories are views: of the float32 records (their precision) and of one time axis per group
+    n_full = steps // record_every + 1
+    n_keep = np.where(diverged, np.minimum(n_full, last_ok + 1), n_full)
+    times = [np.arange(n_full[g.index].max()) * arrays.dts[gi] * record_every for gi, g in enumerate(glist)]
+    for a in (*times, rec):
+        a.setflags(write=False)  # shared by the cases' views
     for ci in range(len(cases)):
-        gi = group_of[ci]
-        n_keep = steps[ci] // record_every + 1
-        status = "ok"
-        if diverged[ci]:
-            n_keep = min(n_keep, last_ok[ci] + 1)
-            status = "diverged"
-        out["time"].append(np.arange(n_keep) * arrays.dts[gi] * record_every)
+        n = n_keep[ci]
+        out["time"].append(times[group_of[ci]][:n])
         for key, row in zip(("tip", "tipd", "beta", "betad", "acc"), range(5)):
-            out[key].append(rec[row, ci, :n_keep].astype(float))
-        out["status"].append(status)
+            out[key].append(rec[row, ci, :n])
+        out["status"].append("diverged" if diverged[ci] else "ok")
     return TimeHistories(
         cases=cases,
         time=out["time"],
@@ -329,8 +330,7 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
 
     n_rec = int(arr.steps.max()) // record_every + 1
     ncases = arr.X0.shape[0]
-    rec = np.empty((5, ncases, n_rec), dtype=np.float32)
-    rec.fill(0.0)  # touch the pages here, not in the parallel kernel (page faults there serialise the threads)
+    rec = np.zeros((5, ncases, n_rec), dtype=np.float32)
     status = np.zeros(ncases, dtype=np.int64)
     last_ok = np.full(ncases, n_rec - 1, dtype=np.int64)
     work = np.zeros((ncases, 2), dtype=np.int64)
@@ -348,19 +348,35 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
             unit_cases.append(chunk + [-1] * (lanes - len(chunk)))
     unit_group = np.array(unit_group, dtype=np.int64)
     unit_cases = np.array(unit_cases, dtype=np.int64)
-    # slices of units keep progress reports coming without changing any result (one call without a callback);
-    # units are handed to the threads one at a time (they differ in work: iterations, Newton steps)
     n_units = unit_group.size
+    # slices of units keep progress reports coming without changing any result (one call without a callback)
     per_call = n_units if progress is None else max(1, min(n_units, 8 * (n_units // 40 + 1)))
-    from numba import set_parallel_chunksize
-
-    old_chunk = set_parallel_chunksize(1)
-    try:
-        _march_units(march, per_call, n_units, unit_group, unit_cases, arr, P, law, cubic, record_every, check,
-                     h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress)
-    finally:
-        set_parallel_chunksize(old_chunk)
+    order = _balanced_order(arr.steps, unit_cases, per_call)
+    _march_units(march, per_call, n_units, unit_group[order], unit_cases[order], arr, P, law, cubic, record_every,
+                 check, h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress)
     return rec, status.astype(bool), last_ok, work
+
+
+def _balanced_order(steps, unit_cases, per_call):
+    """An order of the work units that balances the threads of each kernel call.
+
+    The kernel's ``prange`` gives each thread a contiguous block of units, and the
+    units' work differs (steps ∝ U, more iterations and Newton steps at large
+    amplitude).  Units are sorted by cost (steps × cases) and, within each call's
+    slice, dealt round-robin into one block per thread.  Each unit marches on its
+    own, so the order changes no result.
+    """
+    from numba import get_num_threads
+
+    T = max(1, get_num_threads())
+    live = unit_cases >= 0
+    cost = np.where(live, steps[np.where(live, unit_cases, 0)], 0).sum(axis=1)
+    by_cost = np.argsort(-cost, kind="stable")
+    order = []
+    for start in range(0, by_cost.size, per_call):
+        chunk = by_cost[start : start + per_call]
+        order.extend(np.concatenate([chunk[t::T] for t in range(T)]))
+    return np.array(order, dtype=np.int64)
 
 
 def _march_units(march, per_call, n_units, unit_group, unit_cases, arr, P, law, cubic, record_every, check, h,
