@@ -29,6 +29,7 @@ def test_modes_json():
     (("aero", "--alpha", "1.5"), "alpha"),
     (("aero", "--wake-rows", "-3"), "wake_rows"),
     (("aero", "--rom-modes", "1000"), "rom_modes"),
+    (("aero", "--alpha", "1"), "alpha"),  # valid lattice, but the ROM corrections need A + B regular
 ])
 def test_bad_input_one_line(args, name):
     r = run(*args, "--quiet")
