@@ -6,9 +6,12 @@ aerodynamic eigenmodes, and slender-body store aerodynamics.
 
 Threads.  The time-marching kernel runs cases in parallel on numba's threads, each
 calling BLAS on small matrices; OpenBLAS's own thread pool then only competes with
-them for the cores (at batch 1000 one BLAS thread was up to ~30 % faster here,
-though this shared machine's timings vary by ±20 %).  So when NumPy is not yet loaded and ``OPENBLAS_NUM_THREADS`` is
-unset, importing wingstore sets it to 1; set it yourself to choose otherwise.
+them for the cores: after a threaded BLAS/LAPACK call its worker threads spin and
+took the core from a numba thread, making the next 1000-case kernel call ~40 %
+slower (0.19 s vs 0.13 s here).  The kernel therefore runs with BLAS limited to one
+thread (``threadpoolctl``, whatever the import order), and when NumPy is not yet
+loaded and ``OPENBLAS_NUM_THREADS`` is unset, importing wingstore also sets it to 1
+for the rest of the package (set it yourself to choose otherwise).
 """
 
 import os as _os

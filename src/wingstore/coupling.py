@@ -184,9 +184,7 @@ def discrete_system(model: AeroelasticModel, speed: float, aero: str = "rom", li
     L0[d, v] = 0.5 * dt * np.eye(n)
     S = np.zeros((size, n))
     S[v] = dt * np.eye(n)
-    # one LU for both right-hand sides.  NumPy's LAPACK, not SciPy's: the numba kernel's BLAS calls go
-    # through SciPy's OpenBLAS, and a SciPy LAPACK call from the main thread just before the parallel
-    # kernel slowed its next call by ~40 % (measured in benchmarks/run.py's setting; NumPy's copy does not)
+    # one LU for both right-hand sides
     PG = np.linalg.solve(L1, np.hstack([L0, S]))
     Phi, Gam = np.ascontiguousarray(PG[:, :size]), np.ascontiguousarray(PG[:, size:])
     return DiscreteSystem(speed=speed, dt=dt, Phi=Phi, Gamma=Gam, layout=lay, linear_spring=linear_spring)

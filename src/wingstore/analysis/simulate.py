@@ -28,6 +28,7 @@ import importlib.util
 import logging
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -352,9 +353,21 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
     # slices of units keep progress reports coming without changing any result (one call without a callback)
     per_call = n_units if progress is None else max(1, min(n_units, 8 * (n_units // 40 + 1)))
     order = _balanced_order(arr.steps, unit_cases, per_call)
-    _march_units(march, per_call, n_units, unit_group[order], unit_cases[order], arr, P, law, cubic, record_every,
-                 check, h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress)
+    with _blas_controller().limit(limits=1, user_api="blas"):  # see the package docstring
+        _march_units(march, per_call, n_units, unit_group[order], unit_cases[order], arr, P, law, cubic,
+                     record_every, check, h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status,
+                     last_ok, work, progress)
     return rec, status.astype(bool), last_ok, work
+
+
+@lru_cache(maxsize=1)
+def _blas_controller():
+    """One threadpoolctl controller (finding the loaded BLAS libraries takes ~0.5 ms; limiting through it 20 µs),
+    made after SciPy's BLAS, which the kernel's ``np.dot`` calls, is loaded."""
+    import scipy.linalg.cython_blas  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
 
 
 def _balanced_order(steps, unit_cases, per_call):
