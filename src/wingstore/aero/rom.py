@@ -92,7 +92,6 @@ class AeroStateSpace:
     eigenvalues: np.ndarray  #: retained z (complex)
     R: np.ndarray | None = None  #: rate correction (n_v, n_wing); None = none
 
-
     @property
     def n_states(self) -> int:
         return self.Z.shape[0]

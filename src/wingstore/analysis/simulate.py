@@ -353,10 +353,18 @@ def _march_numba(arr: _Arrays, lay, glist, *, progress, record_every, correction
     # slices of units keep progress reports coming without changing any result (one call without a callback)
     per_call = n_units if progress is None else max(1, min(n_units, 8 * (n_units // 40 + 1)))
     order = _balanced_order(arr.steps, unit_cases, per_call)
+    unit_group, unit_cases = unit_group[order], unit_cases[order]
+    P = np.ascontiguousarray(P)
     with _blas_controller().limit(limits=1, user_api="blas"):  # see the package docstring
-        _march_units(march, per_call, n_units, unit_group[order], unit_cases[order], arr, P, law, cubic,
-                     record_every, check, h, corrections, newton_tol, max_tip, max_beta, lay, N, rec, status,
-                     last_ok, work, progress)
+        for start in range(0, n_units, per_call):
+            sl = slice(start, min(n_units, start + per_call))
+            march(arr.Phi, arr.Gam, unit_group[sl], unit_cases[sl], P, arr.A, arr.gaps,
+                  float(law.stiffness) if law is not None else 0.0, law is not None and law.law == "literal",
+                  cubic is not None, law is not None, arr.X0, arr.steps, record_every, check, arr.psi_tip,
+                  arr.psi_acc, arr.dts, h, corrections, newton_tol, arr.f_ref, max_tip, max_beta, lay.n_aero, N,
+                  lay.has_store, rec, status, last_ok, work)
+            if progress is not None:
+                progress(sl.stop / n_units)
     return rec, status.astype(bool), last_ok, work
 
 
@@ -390,19 +398,6 @@ def _balanced_order(steps, unit_cases, per_call):
         chunk = by_cost[start : start + per_call]
         order.extend(np.concatenate([chunk[t::T] for t in range(T)]))
     return np.array(order, dtype=np.int64)
-
-
-def _march_units(march, per_call, n_units, unit_group, unit_cases, arr, P, law, cubic, record_every, check, h,
-                 corrections, newton_tol, max_tip, max_beta, lay, N, rec, status, last_ok, work, progress):
-    for start in range(0, n_units, per_call):
-        sl = slice(start, min(n_units, start + per_call))
-        march(arr.Phi, arr.Gam, unit_group[sl], unit_cases[sl], np.ascontiguousarray(P), arr.A, arr.gaps,
-              float(law.stiffness) if law is not None else 0.0, law is not None and law.law == "literal",
-              cubic is not None, law is not None, arr.X0, arr.steps, record_every, check, arr.psi_tip,
-              arr.psi_acc, arr.dts, h, corrections, newton_tol, arr.f_ref, max_tip, max_beta, lay.n_aero, N,
-              lay.has_store, rec, status, last_ok, work)
-        if progress is not None:
-            progress(sl.stop / n_units)
 
 
 def _march_numpy(arr: _Arrays, lay, glist, *, progress, record_every, corrections, newton_tol, max_tip, max_beta, h):
