@@ -134,6 +134,22 @@ def test_store_rests_near_gap_edge(uf029, ratio):
     assert abs(abs(met.beta_mean_deg[0]) / rest - 1) < 0.15
 
 
+def test_paper_model_lco_is_a_few_h_and_the_converged_one_far_larger(model_068):
+    """y_s/c = 0.68, U/Uf = 1.22, d = 0.5, I.C.1, 10 s (the paper's Fig. 10 point): with the paper's method the LCO
+    is "a few h" (1–8 h; measured 2.6 h), with the exact condensation far beyond it (> 20 h; measured 56 h) — the
+    in-plane truncation, not the rest of the model, makes the paper's amplitudes."""
+    rms = {}
+    for name, model in (("paper", model_068), ("converged", build_model(ModelConfig.preset("converged")
+                                                                        .with_store_span(0.68)))):
+        uf = flutter_speed(model).speed
+        hist = simulate([Case(store_span=0.68, speed=1.22 * uf, gap_ratio=0.5, ic=paper_ic(1))],
+                        config=model.config, duration=10.0)
+        assert hist.model == name
+        rms[name] = float(lco_metrics(hist).w_tip_rms_over_h[0])
+    assert 1.0 <= rms["paper"] <= 8.0, rms
+    assert rms["converged"] > 20.0, rms
+
+
 def test_divergence_is_a_status_not_nan():
     hist = simulate([Case(store_span=0.29, speed=40.0, ic=paper_ic(1))], duration=3.0,
                     integrator=Integrator(plate_nonlinearity=False))

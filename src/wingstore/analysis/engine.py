@@ -23,10 +23,11 @@ the inertia dependence alike).  The force is the one definition in
 Batching.  A work unit holds up to ``LANES`` cases (its lanes, one row of its (L, n)
 state each).  Lanes may belong to different linear systems (a store location and a
 speed: a *group*): the unit's lanes are sorted by group, the linear part is one small
-GEMM per group block, and the force of every still-iterating lane of the unit is one
-GEMM with the von Kármán factor, which all groups share.  So a study of many speeds
-with few cases each — the paper's — runs with full-width force products, not one
-narrow unit per speed.  Groups are ordered by speed so a unit's lanes need similar
+GEMM per group block (as are the trial states Γ_s f of an iteration, when at least a
+quarter of the lanes iterate), and the plate force of every still-iterating lane of
+the unit is one GEMM per degree of the plate law, which all groups share.  So a study
+of many speeds with few cases each — the paper's — runs with full-width force
+products, not one narrow unit per speed.  Groups are ordered by speed so a unit's lanes need similar
 numbers of steps (Δt = Δx/U).
 
 Time slices.  :func:`march` advances every unit by a slice of steps per call of the
@@ -67,8 +68,7 @@ class Problem(NamedTuple):
 
     PhiT: np.ndarray  #: (G, n, n) Φᵀ of each group
     GamT: np.ndarray  #: (G, nd, n) Γᵀ
-    Gd: np.ndarray  #: (G, nd, nd) displacement rows of Γ
-    Gv: np.ndarray  #: (G, nd, nd) velocity rows of Γ
+    GsT: np.ndarray  #: (G, nd, 2 nd) the structural (velocity, displacement) rows of Γ, transposed
     law: PlateLaw  #: the plate's nonlinearity (``wingstore.forcelaws``; empty without it)
     A: np.ndarray  #: (C, nd) spring vector of each case
     gaps: np.ndarray  #: (C,) [m]
@@ -164,19 +164,22 @@ def _lu_solve(M, piv, r, out):
 
 
 @njit(cache=True, nogil=True)
-def _step_state(p, u, lane, j, x, xlin, fv, d0, off, nd, q, qv, qa, ag, gg):
-    """Row j of the step's state under the trial force ``fv``: the midpoint displacements ``q``, velocities
-    ``qv`` and the accelerations ``qa`` = (ξ̇ⁿ⁺¹ − ξ̇ⁿ)/Δt, with the lane's spring vector and gap."""
+def _step_state(p, u, lane, j, x, xlin, sv, dh, di, d0, off, nd, q, qv, qa, ag, gg):
+    """Row j of the step's state under a trial force f: the midpoint displacements ``q``, velocities ``qv`` and
+    the accelerations ``qa`` = (ξ̇ⁿ⁺¹ − ξ̇ⁿ)/Δt, with the lane's spring vector and gap.
+
+    ``sv`` (2 nd) is [Γ_v f | Γ_d f] (the structural rows of Γ f, formed in :func:`advance`); ``dh`` > 0 adds
+    ``dh`` × the trial force's component ``di`` (a difference quotient of the Newton matrix)."""
     c = p.unit_cases[u, lane]
     g = p.lane_group[u, lane]
-    Gd, Gv = p.Gd[g], p.Gv[g]
+    G = p.GsT[g]
     idt = 1.0 / p.dts[g]
     for i in range(nd):
-        ad = 0.0
-        av = 0.0
-        for l in range(nd):
-            ad += Gd[i, l] * fv[l]
-            av += Gv[i, l] * fv[l]
+        av = sv[i]
+        ad = sv[nd + i]
+        if dh != 0.0:
+            av += dh * G[di, i]
+            ad += dh * G[di, nd + i]
         q[j, i] = 0.5 * (x[lane, d0 + i] + xlin[lane, d0 + i] + ad)
         vn = xlin[lane, off + i] + av
         qv[j, i] = 0.5 * (x[lane, off + i] + vn)
@@ -188,7 +191,7 @@ def _step_state(p, u, lane, j, x, xlin, fv, d0, off, nd, q, qv, qa, ag, gg):
 def work_arrays(p: Problem) -> tuple:
     """One thread's work arrays for :func:`advance`: the force law's for L rows and for the n_dof rows of the
     Newton matrix's difference quotients."""
-    return force_work(p.law, p.unit_cases.shape[1]), force_work(p.law, p.Gd.shape[1])
+    return force_work(p.law, p.unit_cases.shape[1]), force_work(p.law, p.GamT.shape[1])
 
 
 @njit(cache=True, nogil=True)
@@ -201,7 +204,7 @@ def advance(p, s, units, max_steps, work, jwork):
     """
     L = p.unit_cases.shape[1]
     n = p.PhiT.shape[1]
-    nd = p.Gd.shape[1]
+    nd = p.GamT.shape[1]
     N = p.N
     off = p.n_aero
     d0 = off + nd
@@ -224,7 +227,7 @@ def advance(p, s, units, max_steps, work, jwork):
     agJ = np.empty((nd, nd))
     ggJ = np.empty(nd)
     fJ = np.empty((nd, nd))
-    fp = np.empty(nd)
+    S2 = np.zeros((L, 2 * nd))
     res = np.empty(nd)
     delta = np.empty(nd)
     fo = np.empty(nd)
@@ -262,8 +265,24 @@ def advance(p, s, units, max_steps, work, jwork):
             newton = False
             it = 0
             while k > 0:
+                # S2[lane] = [Γ_v f | Γ_d f]: one small GEMM per group block when at least a quarter of the lanes
+                # iterate (the others' rows come along), else per lane in axpy form
+                if 4 * k >= L:
+                    for b in range(p.n_blocks[u]):
+                        lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
+                        np.dot(f[lo:hi], p.GsT[p.block_group[u, b]], S2[lo:hi])
+                else:
+                    for j in range(k):
+                        lane = act[j]
+                        Gs = p.GsT[p.lane_group[u, lane]]
+                        for i in range(2 * nd):
+                            S2[lane, i] = 0.0
+                        for l in range(nd):
+                            fl = f[lane, l]
+                            for i in range(2 * nd):
+                                S2[lane, i] += fl * Gs[l, i]
                 for j in range(k):
-                    _step_state(p, u, act[j], j, x, xlin, f[act[j]], d0, off, nd, q, qv, qa, ag, gg)
+                    _step_state(p, u, act[j], j, x, xlin, S2[act[j]], 0.0, 0, d0, off, nd, q, qv, qa, ag, gg)
                 nonlinear_force_rows(q[:k], qv[:k], qa[:k], ag[:k], gg[:k], p.law, p.k_s, p.literal, p.has_plate,
                                      p.has_spring, fk[:k], (eta[:k], s4[:k], t4[:k], z6[:k], s6[:k], t6[:k],
                                                             uu[:k], vv[:k]))
@@ -301,11 +320,9 @@ def advance(p, s, units, max_steps, work, jwork):
                         # one call, step √ε × the force scale): the step's state is linear in f, so this carries
                         # the stiffness, damping and inertia parts alike
                         hf = 1.5e-8 * big
-                        for i in range(nd):
-                            for l in range(nd):
-                                fp[l] = fo[l]
-                            fp[i] += hf
-                            _step_state(p, u, lane, i, x, xlin, fp, d0, off, nd, qJ, qvJ, qaJ, agJ, ggJ)
+                        for i in range(nd):  # S2[lane] still holds Γ_s f at the evaluated force fo
+                            _step_state(p, u, lane, i, x, xlin, S2[lane], hf, i, d0, off, nd, qJ, qvJ, qaJ, agJ,
+                                        ggJ)
                         nonlinear_force_rows(qJ, qvJ, qaJ, agJ, ggJ, p.law, p.k_s, p.literal, p.has_plate,
                                              p.has_spring, fJ, jwork)
                         s.work[c, 1] += 1
@@ -488,7 +505,7 @@ def counted_flops(p: Problem, s: State, cases_steps: int) -> float:
     factorisation (2/3 nd³); every Newton iteration's solve (2 nd²) is counted with it.
     """
     n = p.PhiT.shape[1]
-    nd = p.Gd.shape[1]
+    nd = p.GamT.shape[1]
     N = p.N
     law = p.law
     r4, npair = law.Pw.shape if p.has_plate else (0, 0)

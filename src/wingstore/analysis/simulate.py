@@ -216,8 +216,7 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
     p = engine.Problem(
         PhiT=np.ascontiguousarray(np.stack([g.system.Phi.T for g in glist])),
         GamT=np.ascontiguousarray(np.stack([g.system.Gamma.T for g in glist])),
-        Gd=np.ascontiguousarray(np.stack([g.system.Gamma[lay.displacement] for g in glist])),
-        Gv=np.ascontiguousarray(np.stack([g.system.Gamma[lay.velocity] for g in glist])),
+        GsT=np.ascontiguousarray(np.stack([g.system.Gamma[lay.velocity.start:lay.displacement.stop].T for g in glist])),
         law=forces.law, A=A, gaps=gaps, steps=steps,
         unit_cases=units[0], lane_group=units[1], block_start=units[2], block_group=units[3], n_blocks=units[4],
         psi_tip=np.ascontiguousarray(wing.psi_tip), psi_acc=np.ascontiguousarray(wing.psi_accel),
