@@ -1,6 +1,7 @@
 """Throughput of the engine against the per-case reference loop and the machine's GEMM rate, and how cost grows.
 
     python benchmarks/run.py [--json] [--steps-duration 0.5] [--paper-duration 10] [--repeats 3] [--no-scaling]
+                             [--no-studies]
 
 Every figure is measured in this one run on this machine; each throughput and the GEMM rate is the best of
 ``--repeats`` repetitions (timeit's convention: the machine is shared and slower runs are interference).  The
@@ -14,6 +15,11 @@ actually did, so extra iterations at large amplitude are counted, not held again
   whole nonlinear study (4 store locations x 5 gaps x 30 speeds x 3 initial conditions = 1800 cases, 120 linear
   systems of 15 cases) for ``--paper-duration`` seconds of simulated time;
 - ``cold_start_seconds``: a fresh numba cache (warm model cache), a 1-case simulate in a new process, start to end;
+- ``large_deflection_cost_over_von_karman``: cost per case-step of the large-deflection plate over the converged
+  von Kármán plate's, the same 200 cases at large amplitude (tip 20 h at the start, 0.68, 30 m/s);
+- ``branch_100_points_h15_seconds`` (continuation only) and ``..._with_stability_seconds`` (Floquet multipliers at
+  every point): one LCO branch of 100 points at H = 15 (0.68, d = 0, converged plate);
+- ``basin_map_64x64_seconds``: a 64 x 64 basin map at 0.68, 26 m/s, d = 0.5, 10 s simulated, end to end;
 - ``scaling``: cost per case-step and GFLOP/s against the batch size (one system), the number of linear systems at
   fixed total cases, the number of plate modes and the lattice size, each with a fitted exponent of the cost per
   case-step (log-log slope).
@@ -157,6 +163,39 @@ def paper_study(duration: float):
     return time.perf_counter() - t, len(cases), total_steps, total_flops
 
 
+def large_deflection_cost(duration: float, repeats: int) -> dict:
+    """ns per case-step of the converged von Kármán and the large-deflection plates on the same large-amplitude cases."""
+    cases = [Case(store_span=0.68, speed=30.0, gap_ratio=(k % 5) * 0.5, ic=InitialCondition(tip_over_h=20.0 + 0.01 * k))
+             for k in range(200)]
+    out = {}
+    for name in ("converged", "large-deflection"):
+        t, steps, flops = march_timed(cases, ModelConfig.preset(name), duration, repeats)
+        out[name] = {"ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9}
+    out["ratio"] = out["large-deflection"]["ns_per_case_step"] / out["converged"]["ns_per_case_step"]
+    return out
+
+
+def branch_and_basin() -> dict:
+    """Seconds of one 100-point branch at H = 15 (with and without stability) and of a 64 x 64 basin map."""
+    from wingstore.analysis.basins import basin_map
+    from wingstore.analysis.branches import continue_branch, onset, trace_branches, wing_problem
+
+    cfg = ModelConfig.preset("converged")
+    problem = wing_problem(build_model(cfg.with_store_span(0.68)), 0.0)
+    start = onset(problem, "engaged")
+    kw = {"max_points": 100, "max_amplitude_over_h": 1e9}
+    t = time.perf_counter()
+    branch = continue_branch(problem, start, 15, (18.0, 60.0), **kw)
+    res = {"branch_points": len(branch.points), "branch_100_points_h15_seconds": time.perf_counter() - t}
+    t = time.perf_counter()
+    trace_branches(problem, (18.0, 60.0), 15, stability=True, **kw)
+    res["branch_100_points_h15_with_stability_seconds"] = time.perf_counter() - t
+    t = time.perf_counter()
+    basin_map(cfg, store_span=0.68, speed=26.0, gap_ratio=0.5, grid=64, duration=10.0)
+    res["basin_map_64x64_seconds"] = time.perf_counter() - t
+    return res
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", action="store_true")
@@ -165,6 +204,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3, help="repetitions of each throughput and GEMM measurement; the "
                                                            "best is reported")
     ap.add_argument("--no-scaling", action="store_true", help="skip the scaling tables")
+    ap.add_argument("--no-studies", action="store_true", help="skip the large-deflection, branch and basin timings")
     args = ap.parse_args()
     logging.getLogger("skfem").setLevel(logging.WARNING)
     cfg = ModelConfig()
@@ -190,13 +230,22 @@ def main() -> None:
     res["paper_study_gflops_over_batch1000_gflops"] = res["paper_study_gflops"] / res["engine_gflops"]
     res["paper_study_case_steps_over_batch1000"] = (res["paper_study_case_steps_per_s"]
                                                     / res["engine_case_steps_per_s_batch1000"])
+    if not args.no_studies:
+        ld = large_deflection_cost(args.steps_duration, args.repeats)
+        res["large_deflection_cost_over_von_karman"] = ld.pop("ratio")
+        res["large_amplitude_march"] = ld
+        res |= branch_and_basin()
     if not args.no_scaling:
         res["scaling"] = scaling(args.steps_duration, args.repeats)
     if args.json:
         print(json.dumps(res, indent=2))
         return
     for k, v in res.items():
-        if k == "scaling":
+        if k == "large_amplitude_march":
+            for name, row in v.items():
+                print(f"{'large amplitude, ' + name:45s} {row['ns_per_case_step']:.4g} ns/case-step, "
+                      f"{row['gflops']:.3g} GFLOP/s")
+        elif k == "scaling":
             for name, tab in v.items():
                 print(f"\n{name}: cost per case-step ~ size^{tab['cost_exponent']:.2f}")
                 for row in tab["rows"]:
