@@ -168,9 +168,11 @@ def large_deflection_cost(duration: float, repeats: int) -> dict:
     cases = [Case(store_span=0.68, speed=30.0, gap_ratio=(k % 5) * 0.5, ic=InitialCondition(tip_over_h=20.0 + 0.01 * k))
              for k in range(200)]
     out = {}
-    for name in ("converged", "large-deflection"):
-        t, steps, flops = march_timed(cases, ModelConfig.preset(name), duration, repeats)
-        out[name] = {"ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9}
+    for _ in range(max(repeats, 3)):  # interleaved, best of each: the two see the same machine
+        for name in ("converged", "large-deflection"):
+            t, steps, flops = march_timed(cases, ModelConfig.preset(name), duration)
+            if name not in out or 1e9 * t / steps < out[name]["ns_per_case_step"]:
+                out[name] = {"ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9}
     out["ratio"] = out["large-deflection"]["ns_per_case_step"] / out["converged"]["ns_per_case_step"]
     return out
 

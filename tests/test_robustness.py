@@ -353,7 +353,10 @@ def test_workers_die_with_their_parent_and_ctrl_c_keeps_batches(tmp_path):
     (out / "batches" / f"{TMP_PREFIX}{proc.pid}-deadbeef.part").write_text("debris")
     # Ctrl-C
     done_before = len(list((out / "batches").glob("batch-*.nc")))
-    proc = _sweep(case, out, "--workers", "2", start_new_session=True)
+    # SIGINT as in a terminal's foreground job: a test run started in the background (a non-interactive shell's
+    # `&`) has SIGINT ignored, and Python then leaves it ignored in the child
+    proc = _sweep(case, out, "--workers", "2", start_new_session=True,
+                  preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and len(list((out / "batches").glob("batch-*.nc"))) <= done_before:
         time.sleep(0.05)

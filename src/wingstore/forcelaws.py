@@ -146,22 +146,17 @@ def add_plate_force(xi, xd, xa, law, out, work):
                 else:
                     out[j, i] -= c * xi[j, l]
                     out[j, l] -= c * xi[j, i]
-    if law.has_sextic:  # small (the first few modes): plain loops
+    if law.has_sextic:  # as the quartic: two GEMMs over the rows (plain loops measured 3x slower per row)
         tri = law.tri
         r6, ntri = law.P6.shape
         for j in range(k):
             for r in range(ntri):
                 zeta[j, r] = xi[j, tri[r, 0]] * xi[j, tri[r, 1]] * xi[j, tri[r, 2]]
+        np.dot(zeta, law.P6T, s6)
+        for j in range(k):
             for m in range(r6):
-                acc = 0.0
-                for r in range(ntri):
-                    acc += law.P6[m, r] * zeta[j, r]
-                s6[j, m] = law.mu[m] * acc
-            for r in range(ntri):
-                acc = 0.0
-                for m in range(r6):
-                    acc += s6[j, m] * law.P6[m, r]
-                t6[j, r] = acc
+                s6[j, m] *= law.mu[m]
+        np.dot(s6, law.P6, t6)  # ∂V/∂ζ
         for j in range(k):
             for r in range(tri.shape[0]):
                 a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
