@@ -381,7 +381,11 @@ def test_unstable_orbits_are_left_by_the_march_at_the_floquet_rate(model_068):
     only after ~15 periods, hence 24 periods there); 10 %.  The
     orbits: among every third point of the branch's start whose dominant multiplier is real and positive,
     the first with 1.2 < ρ < 2.5 and the most unstable one."""
-    p = wing_problem(model_068, 0.5, True)
+    _assert_unstable_orbits_are_left_at_the_floquet_rate(wing_problem(model_068, 0.5, True))
+
+
+def _assert_unstable_orbits_are_left_at_the_floquet_rate(p):
+    """The check of the two departure tests (their docstrings): orbits, march and fit."""
     br = continue_branch(p, onset(p), 15, (12.0, 34.0), max_points=300)
     hb = br.hb
     scan = []
@@ -393,8 +397,7 @@ def test_unstable_orbits_are_left_by_the_march_at_the_floquet_rate(model_068):
     strong = max(scan, key=lambda c: c[0])
     assert mild and strong[0] > 3
     for (rho, y), periods in ((mild[0], 24), (strong, 8)):
-        fr = floquet_multipliers(hb, y)
-        theta = fr.theta
+        theta = floquet_multipliers(hb, y).theta
         Np = 2 * np.pi / theta
         X = march(p, hb.speed(y), orbit_states(hb, y, [0.0])[0], int(periods * Np))
         K = orbit_states(hb, y, np.arange(X.shape[0]) * theta)
@@ -629,28 +632,7 @@ def test_large_deflection_unstable_orbits_are_left_at_the_floquet_rate(model_ld_
     dominant multiplier per period.  Measured: 1.2021 for ρ = 1.2034 (0.1 %), 3.75 for ρ = 3.95 (5 %: three
     periods in the linear range; the von Kármán test's 4.59–4.74 for 4.76 likewise); 10 %.  Orbits and fit
     as in the von Kármán test (every third of the first 70 points, real positive dominant multiplier)."""
-    p = wing_problem(model_ld_068, 0.5, True)
-    br = continue_branch(p, onset(p), 15, (12.0, 34.0), max_points=300)
-    hb = br.hb
-    scan = []
-    for p_ in br.points[:70:3]:
-        r = floquet_multipliers(hb, p_.y).nontrivial()[0]
-        if abs(r.imag) < 1e-6 and r.real > 0:
-            scan.append((float(r.real), p_.y))
-    mild = [c for c in scan if 1.2 < c[0] < 2.5]
-    strong = max(scan, key=lambda c: c[0])
-    assert mild and strong[0] > 3
-    for (rho, y), periods in ((mild[0], 24), (strong, 8)):
-        theta = floquet_multipliers(hb, y).theta
-        Np = 2 * np.pi / theta
-        X = march(p, hb.speed(y), orbit_states(hb, y, [0.0])[0], int(periods * Np))
-        K = orbit_states(hb, y, np.arange(X.shape[0]) * theta)
-        e = np.linalg.norm((X[:, p.displacement] - K[:, p.displacement]) / hb.s, axis=1)
-        per = np.array([e[int(k * Np): int((k + 1) * Np)].max() for k in range(periods)])
-        lin = np.flatnonzero((per > 1e-5) & (per < 3e-2) & (np.arange(periods) >= 2))[-6:]
-        assert lin.size >= 2
-        rate = math.exp(np.polyfit(lin, np.log(per[lin]), 1)[0])
-        assert abs(rate / rho - 1) < 0.1
+    _assert_unstable_orbits_are_left_at_the_floquet_rate(wing_problem(model_ld_068, 0.5, True))
 
 
 def test_cli_branches_large_deflection():

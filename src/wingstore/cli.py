@@ -458,9 +458,10 @@ def sweep(case_file, out_dir, workers, scheduler, replace, model, quiet):
 @cli.command()
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="wingstore-report", show_default=True,
               help="Output directory for report.html, figures/ and the NetCDF data.")
-@click.option("--quick", is_flag=True, help="Fewer cases (the same record lengths); under a minute on 2 cores.")
-@click.option("--workers", type=click.IntRange(min=0), default=0, show_default=True,
-              help="Local worker processes for the nonlinear sweeps (0: this process).")
+@click.option("--quick", is_flag=True, help="Fewer cases (the same record lengths); about a minute on 2 cores.")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Local worker processes for the nonlinear sweeps and the bifurcation diagrams (0: all in this "
+                   "process; default: the sweeps here, the diagrams one process per core).")
 @quiet_option
 def reproduce(out_dir, quick, workers, quiet):
     """Run every study of the paper (model 'paper', and 'converged' beside it) and write report.html."""

@@ -33,8 +33,10 @@ coarser grid; every other row equals the full run's.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import json
 import logging
+import os
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -408,21 +410,45 @@ def beta0_study(cfg: ModelConfig, points: int, duration: float, progress: bool =
         attrs=provenance(cfg) | {"speed_m_s": st["speed_m_s"], "store_span": st["store_span"]})
 
 
-def branch_studies(cfg: ModelConfig, uf: dict, p: Plan, progress: bool = False) -> dict:
-    """The bifurcation diagrams: LCO branches with their stability at y_s/c = 0.29 and 0.68, d = 0, 0.5, 1.0,
-    over 0.9–1.5 Uf (``wingstore.analysis.branches``)."""
+def _branch_case(cfg: ModelConfig, span: float, gap: float, speed_range: tuple, p: "Plan"):
+    """One bifurcation diagram (a work unit of :func:`branch_studies`; top level so a worker process can run it)."""
     from .analysis.branches import lco_branches
     from .model import build_model
 
+    ds = lco_branches(build_model(cfg.with_store_span(span)), gap, speed_range, p.branch_harmonics,
+                      stability_every=p.branch_stability_every, max_points=p.branch_max_points)
+    ds.attrs.update(provenance(cfg))
+    return ds
+
+
+def branch_studies(cfg: ModelConfig, uf: dict, p: Plan, progress: bool = False, workers: int = 0) -> dict:
+    """The bifurcation diagrams: LCO branches with their stability at y_s/c = 0.29 and 0.68, d = 0, 0.5, 1.0,
+    over 0.9–1.5 Uf (``wingstore.analysis.branches``), in ``workers`` local processes (0: this one).
+
+    The harmonic balance and Hill's method run on one core each (small dense matrices: a second BLAS thread
+    slows them down), so the diagrams are spread over processes instead: the full run's six took 131 s in
+    this process and 79 s in two on 2 cores."""
+    from .sweep import _executor, _stop_executor
+
+    jobs = {(s, d): (cfg, s, d, (0.9 * uf[s], 1.5 * uf[s]), p) for s, d in p.branch_cases}
     out = {}
-    with _bar(len(p.branch_cases), "LCO branches", progress) as bar:
-        for s, d in p.branch_cases:
-            ds = lco_branches(build_model(cfg.with_store_span(s)), d, (0.9 * uf[s], 1.5 * uf[s]), p.branch_harmonics,
-                              stability_every=p.branch_stability_every, max_points=p.branch_max_points)
-            ds.attrs.update(provenance(cfg))
-            out[(s, d)] = ds
-            bar.update()
-    return out
+    executor, _ = _executor(min(workers, len(jobs)), None)
+    abandon = True
+    try:
+        with _bar(len(jobs), "LCO branches", progress) as bar:
+            if executor is None:
+                for key, args in jobs.items():
+                    out[key] = _branch_case(*args)
+                    bar.update()
+            else:
+                futures = {executor.submit(_branch_case, *args): key for key, args in jobs.items()}
+                for fut in cf.as_completed(futures):
+                    out[futures[fut]] = fut.result()
+                    bar.update()
+        abandon = False
+    finally:
+        _stop_executor(executor, None, abandon)
+    return {key: out[key] for key in jobs}  # the plan's order
 
 
 def orbit(ds, branch: int, point: int, n: int = 256) -> np.ndarray:
@@ -635,10 +661,14 @@ def _suffix(model: str) -> str:
 
 # --- the pipeline ---------------------------------------------------------------------------------
 
-def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int = 0, resolution: Plan | None = None) -> dict:
+def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int | None = None,
+              resolution: Plan | None = None) -> dict:
     """Run every study, write data, figures and ``report.html`` into ``out_dir``; returns the summary.
 
-    ``resolution`` overrides the grids of :func:`plan` (the tests use a tiny one).
+    ``workers``: local worker processes for the sweeps and the bifurcation diagrams; ``None`` (default) runs the
+    sweeps in this process (the engine already uses every core; two workers measured no faster) and the diagrams
+    in one process per core; 0 runs everything here.  ``resolution`` overrides the grids of :func:`plan` (the
+    tests use a tiny one).
     """
     from .analysis.flutter import vg_sweep
     from .model import build_model
@@ -683,7 +713,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         # the large-deflection plate: I.C.1 only (the nonlinear study's amplitudes, Up and frequencies)
         sweep = p.sweep if m != "large-deflection" else replace(p.sweep, initial_conditions=(1,))
         study = Study(model=cfgs[m], sweep=sweep)
-        ds[f"sweep{sfx}"] = run_sweep(study, out / f"sweep{sfx}", workers=workers, progress=progress,
+        ds[f"sweep{sfx}"] = run_sweep(study, out / f"sweep{sfx}", workers=workers or 0, progress=progress,
                                       uf={s: uf[m][s] for s in sweep.store_spans}, replace=True)
         ds[f"transition{sfx}"] = transition_table(ds[f"sweep{sfx}"], config=cfgs[m])
         timings[f"sweep_{m}_s"] = time.perf_counter() - t
@@ -695,7 +725,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         timings[f"histories_{m}_s"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    branches = branch_studies(cfg, uf["paper"], p, progress)
+    branches = branch_studies(cfg, uf["paper"], p, progress,
+                              workers=(os.cpu_count() or 1) if workers is None else workers)
     ds["branches"] = branches
     timings["branches_s"] = time.perf_counter() - t
     t = time.perf_counter()
