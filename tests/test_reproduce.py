@@ -24,7 +24,7 @@ TINY = Plan(spans_linear=4, sweep=Sweep(speed_ratios=(0.5, 0.9, 1.1, 1.3), gap_r
 @pytest.fixture(scope="module")
 def report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    summary = reproduce(out, progress=False, resolution=TINY)
+    summary = reproduce(out, progress=False, resolution=TINY, workers=None)  # the command line's default
     return out, summary
 
 

@@ -464,7 +464,8 @@ def sweep(case_file, out_dir, workers, scheduler, replace, model, quiet):
                    "process; default: the sweeps here, the diagrams one process per core).")
 @quiet_option
 def reproduce(out_dir, quick, workers, quiet):
-    """Run every study of the paper (model 'paper', and 'converged' beside it) and write report.html."""
+    """Run every study of the paper (model 'paper', with 'converged' and 'large-deflection' beside it) and write
+    report.html."""
     from .reproduce import reproduce as run
 
     if out_dir == "":

@@ -661,14 +661,15 @@ def _suffix(model: str) -> str:
 
 # --- the pipeline ---------------------------------------------------------------------------------
 
-def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int | None = None,
+def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int | None = 0,
               resolution: Plan | None = None) -> dict:
     """Run every study, write data, figures and ``report.html`` into ``out_dir``; returns the summary.
 
-    ``workers``: local worker processes for the sweeps and the bifurcation diagrams; ``None`` (default) runs the
-    sweeps in this process (the engine already uses every core; two workers measured no faster) and the diagrams
-    in one process per core; 0 runs everything here.  ``resolution`` overrides the grids of :func:`plan` (the
-    tests use a tiny one).
+    ``workers``: local worker processes for the sweeps and the bifurcation diagrams; 0 (default) runs everything
+    in this process; ``None`` (the command line's default) runs the sweeps here (the engine already uses every
+    core; two workers measured no faster) and the diagrams in one process per core — worker processes are
+    started by ``spawn``, so a script that asks for them needs the ``if __name__ == "__main__":`` guard.
+    ``resolution`` overrides the grids of :func:`plan` (the tests use a tiny one).
     """
     from .analysis.flutter import vg_sweep
     from .model import build_model
