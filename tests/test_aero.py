@@ -5,7 +5,6 @@ import pytest
 from scipy.special import hankel2
 
 from wingstore.aero.lattice import delta_lattice, rectangular_lattice, vortex_lattice
-from wingstore.aero.rom import full_state_space
 from wingstore.analysis.rom_accuracy import FLUTTER_K, gaf_errors
 from wingstore.aero.slender_body import body_integrals, slender_body_matrices
 from wingstore.aero.steady import indicial_lift, steady_lift_slope

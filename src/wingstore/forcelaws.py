@@ -125,7 +125,6 @@ def add_plate_force(xi, xd, xa, law, out, work):
     velocities ``xd`` and accelerations ``xa`` (used by the inertia part only); ``work`` from :func:`force_work`."""
     eta, s, t, zeta, s6, t6, u, v = work
     k = xi.shape[0]
-    N = law.N
     iu, ju = law.iu, law.ju
     npair = iu.size
     if law.Pw.shape[0] > 0:
@@ -187,6 +186,27 @@ def add_plate_force(xi, xd, xa, law, out, work):
 
 
 @njit(cache=True, nogil=True)
+def _forms_transposed(P, s, t):
+    """t = Pᵀ s (the coefficients ∂V/∂(monomial) of weighted squares of the forms P)."""
+    for p in range(P.shape[1]):
+        acc = 0.0
+        for m in range(P.shape[0]):
+            acc += s[m] * P[m, p]
+        t[p] = acc
+
+
+@njit(cache=True, nogil=True)
+def _subtract_weighted_gram(w, B, N, Jq):
+    """Jq[:N, :N] -= Bᵀ diag(w) B (the Gauss–Newton part of the Hessian of ½ Σ w_m s_m²)."""
+    for i in range(N):
+        for l in range(N):
+            acc = 0.0
+            for m in range(w.shape[0]):
+                acc += w[m] * B[m, i] * B[m, l]
+            Jq[i, l] -= acc
+
+
+@njit(cache=True, nogil=True)
 def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
     """Add the plate force's derivatives at one row to Jq = ∂f/∂q, Jv = ∂f/∂q̇, Ja = ∂f/∂q̈ ((n_dof, n_dof), the
     q block); ``work`` from :func:`jacobian_work`."""
@@ -212,17 +232,8 @@ def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
                     B[m, i] += cf * xi[l]
                     B[m, l] += cf * xi[i]
             s[m] = law.lam[m] * acc
-        for p in range(npair):
-            acc = 0.0
-            for m in range(r4):
-                acc += s[m] * law.Pw[m, p]
-            t[p] = acc
-        for i in range(N):
-            for l in range(N):
-                acc = 0.0
-                for m in range(r4):
-                    acc += law.lam[m] * B[m, i] * B[m, l]
-                Jq[i, l] -= acc
+        _forms_transposed(law.Pw, s, t)
+        _subtract_weighted_gram(law.lam, B, N, Jq)
         for p in range(npair):
             i, l = iu[p], ju[p]
             if i == l:
@@ -245,17 +256,8 @@ def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
                 B6[m, b] += cf * xi[a] * xi[cc]
                 B6[m, cc] += cf * xi[a] * xi[b]
             s6[m] = law.mu[m] * acc
-        for r in range(ntri):
-            acc = 0.0
-            for m in range(r6):
-                acc += s6[m] * law.P6[m, r]
-            t6[r] = acc
-        for i in range(N):
-            for l in range(N):
-                acc = 0.0
-                for m in range(r6):
-                    acc += law.mu[m] * B6[m, i] * B6[m, l]
-                Jq[i, l] -= acc
+        _forms_transposed(law.P6, s6, t6)
+        _subtract_weighted_gram(law.mu, B6, N, Jq)
         for r in range(ntri):
             a, b, cc = tri[r, 0], tri[r, 1], tri[r, 2]
             wt = t6[r]

@@ -748,7 +748,6 @@ class HarmonicBalance:
         else:
             out.update(beta_rms_deg=float("nan"), beta_mean_deg=float("nan"), beta_peak_deg=float("nan"))
         if p.spring is not None:
-            info: dict = {}
             _, theta = self.transfer(om, self.speed(y))
             if p.gap > 0:
                 c = np.cos(0.5 * self.k * theta)
