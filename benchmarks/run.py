@@ -82,15 +82,21 @@ def march_timed(cases, config, duration, repeats=1, integrator=None):
     return best, out[0], out[1]
 
 
-def batch_cases(batch, span=0.68, U=25.0):
-    """One speed (one linear system), gaps and initial amplitudes varied."""
-    return [Case(store_span=span, speed=U, gap_ratio=(k % 5) * 0.5, ic=InitialCondition(tip_over_h=0.001 + 1e-4 * k))
-            for k in range(batch)]
+def batch_cases(batch, span=0.68, U=25.0, tip_over_h=0.001, step=1e-4):
+    """Cases at speed(s) ``U`` (a number: one linear system; a sequence: dealt round-robin), gaps and initial
+    tip amplitudes varied."""
+    speeds = np.atleast_1d(np.asarray(U, float))
+    return [Case(store_span=span, speed=float(speeds[k % speeds.size]), gap_ratio=(k % 5) * 0.5,
+                 ic=InitialCondition(tip_over_h=tip_over_h + step * k)) for k in range(batch)]
 
 
 def _fit(x, y) -> float:
     x, y = np.log(np.asarray(x, float)), np.log(np.asarray(y, float))
     return float(np.polyfit(x, y, 1)[0])
+
+
+def _rate(t, steps, flops) -> dict:
+    return {"ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9}
 
 
 def _table(rows, key):
@@ -104,28 +110,26 @@ def scaling(duration: float, repeats: int) -> dict:
     rows = []
     for batch in (1, 10, 100, 1000, 10000):
         t, steps, flops = march_timed(batch_cases(batch), cfg, duration, repeats if batch < 10000 else 1)
-        rows.append({"batch": batch, "ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9})
+        rows.append({"batch": batch, **_rate(t, steps, flops)})
     out["batch_one_system"] = _table(rows, "batch")
     rows = []
     total = 1000
     for groups in (1, 10, 100, 1000):
-        speeds = np.linspace(20.0, 30.0, groups) if groups > 1 else [25.0]
-        cases = [Case(store_span=0.68, speed=float(speeds[k % groups]), gap_ratio=(k % 5) * 0.5,
-                      ic=InitialCondition(tip_over_h=0.001 + 1e-4 * k)) for k in range(total)]
-        t, steps, flops = march_timed(cases, cfg, duration, repeats)
-        rows.append({"groups": groups, "cases": total, "ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9})
+        speeds = np.linspace(20.0, 30.0, groups) if groups > 1 else 25.0
+        t, steps, flops = march_timed(batch_cases(total, U=speeds), cfg, duration, repeats)
+        rows.append({"groups": groups, "cases": total, **_rate(t, steps, flops)})
     out["groups_at_1000_cases"] = _table(rows, "groups")
     rows = []
     for nxy in (5, 10, 20):
         c = dataclasses.replace(cfg, plate=dataclasses.replace(cfg.plate, n_modes=nxy))
         t, steps, flops = march_timed(batch_cases(1000), c, duration, repeats)
-        rows.append({"n_modes": nxy, "ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9})
+        rows.append({"n_modes": nxy, **_rate(t, steps, flops)})
     out["plate_modes_batch1000"] = _table(rows, "n_modes")
     rows = []
     for km in (10, 15, 20):
         c = dataclasses.replace(cfg, lattice=dataclasses.replace(cfg.lattice, km=km))
         t, steps, flops = march_timed(batch_cases(1000), c, duration, repeats)
-        rows.append({"km": km, "ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9})
+        rows.append({"km": km, **_rate(t, steps, flops)})
     out["lattice_km_batch1000"] = _table(rows, "km")
     return out
 
@@ -165,14 +169,14 @@ def paper_study(duration: float):
 
 def large_deflection_cost(duration: float, repeats: int) -> dict:
     """ns per case-step of the converged von Kármán and the large-deflection plates on the same large-amplitude cases."""
-    cases = [Case(store_span=0.68, speed=30.0, gap_ratio=(k % 5) * 0.5, ic=InitialCondition(tip_over_h=20.0 + 0.01 * k))
-             for k in range(200)]
+    cases = batch_cases(200, U=30.0, tip_over_h=20.0, step=0.01)
     out = {}
     for _ in range(max(repeats, 3)):  # interleaved, best of each: the two see the same machine
         for name in ("converged", "large-deflection"):
             t, steps, flops = march_timed(cases, ModelConfig.preset(name), duration)
-            if name not in out or 1e9 * t / steps < out[name]["ns_per_case_step"]:
-                out[name] = {"ns_per_case_step": 1e9 * t / steps, "gflops": flops / t / 1e9}
+            row = _rate(t, steps, flops)
+            if name not in out or row["ns_per_case_step"] < out[name]["ns_per_case_step"]:
+                out[name] = row
     out["ratio"] = out["large-deflection"]["ns_per_case_step"] / out["converged"]["ns_per_case_step"]
     return out
 
@@ -221,7 +225,7 @@ def main() -> None:
     res["engine_share_of_gemm"] = res["engine_gflops"] / res["gemm_gflops"]
     t0 = time.perf_counter()
     n_ref, ref_steps = 3, 0
-    for k in range(n_ref):
+    for _ in range(n_ref):
         ref_steps += len(simulate_reference(Case(store_span=0.68, speed=25.0, gap_ratio=0.5, ic=initial_condition(1)),
                                             args.steps_duration)) - 1
     res["reference_case_steps_per_s"] = ref_steps / (time.perf_counter() - t0)
