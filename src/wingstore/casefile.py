@@ -72,7 +72,7 @@ def _locate(text: str, table: str | None, key: str | None) -> int | None:
     header_line = None
     for n, line in enumerate(text.splitlines(), start=1):
         stripped = line.split("#", 1)[0].strip()
-        m = re.fullmatch(r"\[\s*([A-Za-z0-9_.\-]+)\s*\]", stripped)
+        m = re.fullmatch(r"\[\[?\s*([A-Za-z0-9_.\-]+)\s*\]\]?", stripped)
         if m:
             current = m.group(1)
             if current == table:
@@ -116,7 +116,7 @@ def _field_defaults(cls) -> dict:
 
 
 #: fields whose default (None, or a string union) does not tell their value type
-_FIELD_TYPES = {"in_plane_modes": 0, "speeds": (0.0,), "beta0_deg": (0.0,)}
+_FIELD_TYPES = {"in_plane_modes": 0, "speeds": (0.0,), "beta0_deg": (0.0,), "semi_span": 0.0, "tip_thickness": 0.0}
 
 
 def _check_types(cls, table: str, values: dict, where) -> None:
@@ -193,17 +193,23 @@ def _assemble(data: dict, where) -> Study:
         sweep_values["gap_ratios"] = [model.freeplay.gap_ratio]
     sweep = _replace(Sweep(), "sweep", sweep_values, where)
     if model.store is not None:
-        ymax = (model.planform.root_chord - model.store.e2) / model.planform.root_chord
+        st = model.store
         for s in sweep.store_spans:
-            if s > ymax + 1e-12:
-                raise CaseFileError(f"{where('sweep', 'store_spans')}sweep.store_spans: {s}: the store's aft "
-                                    f"attachment leaves the wing (y_s/c must be <= {ymax:.3f})")
+            why = model.planform.store_off_wing(s, st.chord_fraction, st.e2)
+            if why is not None:
+                raise CaseFileError(f"{where('sweep', 'store_spans')}sweep.store_spans: {s}: {why}")
     return Study(model=model, integrator=integrator, sweep=sweep)
 
 
 def _parse(data: dict, where) -> dict:
     for table, value in data.items():
         if table in _TOP_KEYS:
+            if table == "store" and isinstance(value, list):  # [[store]]: an array of tables
+                if len(value) > 1:
+                    raise CaseFileError(f"{where(table, None)}store: {len(value)} [[store]] tables; one store at "
+                                        "most for now (the engine carries one freeplay spring)")
+                value = value[0] if value else False
+                data = {**data, "store": value}
             if table == "store" and not isinstance(value, (bool, dict)):
                 raise CaseFileError(f"{where(table, None)}store: expected a table [store] or store = false")
             if table == "store" and value is True:

@@ -83,37 +83,192 @@ CALIBRATED_YOUNGS_MODULUS = 3.0111e9
 MAX_SPEED = 102.0
 
 
+#: limits of the general planform the plate mesh and the stair-step lattice resolve (``docs/model.md``)
+MAX_SWEEP_DEG = 65.0  #: |leading-edge| and |trailing-edge| sweep [deg]
+MAX_TAPER = 2.0  #: tip chord / root chord
+MIN_CROPPED_TIP = 0.05  #: smallest cropped tip chord / root chord (below it: a pointed tip, tip_chord = 0)
+ASPECT_RATIO_RANGE = (0.5, 20.0)  #: full-wing aspect ratio (2b)² / (2 S)
+
+
 @dataclass(frozen=True, kw_only=True)
 class Planform:
-    """Semi-span 45° delta wing on the tunnel wall (``docs/model.md``, geometry).
+    """Straight-edged semi-span planform on the tunnel wall (``docs/model.md``, geometry).
 
-    Axes: x streamwise from the apex, y spanwise from the root, z up.  The leading
-    edge is x = y, the trailing edge x = c, the tip the point (c, c).
+    Axes: x streamwise from the apex (the root's leading edge), y spanwise from the
+    root, z up.  The corners are the apex (0, 0), the root's trailing edge (c, 0),
+    the tip's trailing edge (x_t + c_t, b) and the tip's leading edge (x_t, b) with
+    x_t = b tan Λ: a trapezoid (a triangle for c_t = 0), convex by construction.
+    The defaults are the paper's 45° delta: c_t = 0, b = c, Λ = 45°, whose leading
+    edge is x = y, trailing edge x = c and tip the point (c, c).
     """
 
     root_chord: float = 0.381  #: c [m]
+    tip_chord: float = 0.0  #: c_t [m]; 0 is a pointed tip
+    semi_span: float | None = None  #: b [m]; None: equal to the root chord (the 45° delta)
+    sweep_deg: float = 45.0  #: leading-edge sweep Λ [deg], positive aft
     clamp_start: float = 0.0762  #: x where the partial root clamp begins [m]
     clamp_end: float = 0.3048  #: x where the root clamp ends [m]
 
     def __post_init__(self) -> None:
         _numbers_finite(self)
-        _require(self.root_chord > 0, "root_chord", "must be positive")
+        c = self.root_chord
+        _require(c > 0, "root_chord", "must be positive")
+        _require(self.semi_span is None or self.semi_span > 0, "semi_span", "must be positive")
+        _require(self.tip_chord >= 0, "tip_chord", "must be non-negative (a negative tip chord makes the "
+                 "planform's edges cross)")
+        _require(self.tip_chord == 0 or self.tip_chord >= MIN_CROPPED_TIP * c, "tip_chord",
+                 f"a cropped tip shorter than {MIN_CROPPED_TIP:g} root chords ({MIN_CROPPED_TIP * c:.4g} m) is not "
+                 "resolved by the plate mesh nor the lattice: use tip_chord = 0 (a pointed tip)")
+        _require(self.tip_chord <= MAX_TAPER * c, "tip_chord",
+                 f"taper ratio tip/root must be at most {MAX_TAPER:g} (got {self.tip_chord / c:.3g})")
+        _require(abs(self.sweep_deg) <= MAX_SWEEP_DEG, "sweep_deg",
+                 f"leading-edge sweep must lie in [-{MAX_SWEEP_DEG:g}, {MAX_SWEEP_DEG:g}] deg: the sheared "
+                 f"plate elements and the stair-step lattice degrade beyond (got {self.sweep_deg!r})")
+        te = math.degrees(math.atan2(self.tip_le_x + self.tip_chord - c, self.half_span))
+        _require(abs(te) <= MAX_SWEEP_DEG, "sweep_deg",
+                 f"the trailing edge's sweep ({te:.1f} deg) must lie in [-{MAX_SWEEP_DEG:g}, {MAX_SWEEP_DEG:g}] deg")
+        lo, hi = ASPECT_RATIO_RANGE
+        _require(lo <= self.aspect_ratio <= hi, "semi_span",
+                 f"full-wing aspect ratio (2b)^2/(2S) = {self.aspect_ratio:.3g} must lie in [{lo:g}, {hi:g}]")
         _require(0 <= self.clamp_start < self.clamp_end, "clamp_start", "must satisfy 0 <= clamp_start < clamp_end")
         _require(
-            self.clamp_end <= self.root_chord + 1e-12,
+            self.clamp_end <= c + 1e-12,
             "clamp_end",
-            f"clamp ({self.clamp_end - self.clamp_start:.4g} m) must lie within the root chord ({self.root_chord} m)",
+            f"the clamp [{self.clamp_start:.4g}, {self.clamp_end:.4g}] m must lie on the root chord [0, {c}] m",
         )
 
     @property
-    def semi_span(self) -> float:
-        """Semi-span b = c for the 45° delta [m]."""
-        return self.root_chord
+    def half_span(self) -> float:
+        """Semi-span b [m]: ``semi_span``, or the root chord when that is None (the 45° delta)."""
+        return self.root_chord if self.semi_span is None else self.semi_span
+
+    @property
+    def tip_le_x(self) -> float:
+        """x_t = b tan Λ, the tip's leading edge [m]."""
+        if self.sweep_deg == 45.0:  # exact for the paper's delta (tan 45° rounds to 0.9999999999999999)
+            return self.half_span
+        return self.half_span * math.tan(math.radians(self.sweep_deg))
+
+    @property
+    def is_paper_delta(self) -> bool:
+        """The 45° delta with b = c (any c): the paper's planform, meshed and latticed as published."""
+        return self.tip_chord == 0 and self.sweep_deg == 45.0 and self.half_span == self.root_chord
+
+    def leading_edge(self, y):
+        """x of the leading edge at span station ``y`` [m]."""
+        return self.tip_le_x * (y / self.half_span)
+
+    def trailing_edge(self, y):
+        """x of the trailing edge at span station ``y`` [m]."""
+        c = self.root_chord
+        return c + (self.tip_le_x + self.tip_chord - c) * (y / self.half_span)
+
+    def chord(self, y):
+        """Local chord at span station ``y`` [m]."""
+        return self.root_chord + (self.tip_chord - self.root_chord) * (y / self.half_span)
+
+    def contains(self, x, y, tol: float = 1e-9):
+        """Whether points (x, y) [m] lie on the closed planform (``tol`` relative to the root chord)."""
+        t = tol * self.root_chord
+        return (y >= -t) & (y <= self.half_span + t) & (x >= self.leading_edge(y) - t) & (x <= self.trailing_edge(y) + t)
+
+    @property
+    def vertices(self) -> tuple[tuple[float, float], ...]:
+        """Corners (x, y) [m], counter-clockwise from the apex (the tip's two coincide for c_t = 0)."""
+        b, xt = self.half_span, self.tip_le_x
+        return ((0.0, 0.0), (self.root_chord, 0.0), (xt + self.tip_chord, b), (xt, b))
 
     @property
     def area(self) -> float:
-        """True half-wing area c²/2 [m²]."""
-        return 0.5 * self.root_chord**2
+        """True half-wing area S = (c + c_t) b / 2 [m²] (c²/2 for the 45° delta)."""
+        if self.is_paper_delta:
+            return 0.5 * self.root_chord**2
+        return 0.5 * (self.root_chord + self.tip_chord) * self.half_span
+
+    @property
+    def element_scale(self) -> float:
+        """L = √(2S) [m]: the plate element size is L/``mesh_divisions`` and the lattice's Δx is L/km,
+        so that the mesh has about n² triangles and the lattice about km²/2 wing elements on any planform
+        (L = c on the 45° delta: its c/n and c/km)."""
+        if self.is_paper_delta:
+            return self.root_chord
+        return math.sqrt(2.0 * self.area)
+
+    @property
+    def aspect_ratio(self) -> float:
+        """Full-wing aspect ratio (2b)² / (2S) [-] (4 for the 45° delta)."""
+        return 2.0 * self.half_span**2 / self.area
+
+    def store_attachments(self, span_fraction: float, chord_fraction: float, e2: float) -> tuple[tuple, tuple]:
+        """Fore and aft attachment points p1, p2 (x, y) [m] of a store at y_s = span_fraction · b whose fore
+        attachment sits ``chord_fraction`` of the local chord behind the leading edge; p2 = p1 + (e2, 0)."""
+        y = span_fraction * self.half_span
+        x1 = self.leading_edge(y) + chord_fraction * self.chord(y)
+        return (x1, y), (x1 + e2, y)
+
+    def store_off_wing(self, span_fraction: float, chord_fraction: float, e2: float) -> str | None:
+        """Why a store with these stations is not on the planform (a one-line reason), or None."""
+        p1, p2 = self.store_attachments(span_fraction, chord_fraction, e2)
+        if not self.contains(*p1):
+            return f"the store's fore attachment ({p1[0]:.4g}, {p1[1]:.4g}) m lies off the planform"
+        if not self.contains(*p2):
+            return (f"the store's aft attachment ({p2[0]:.4g}, {p2[1]:.4g}) m lies behind the trailing edge "
+                    f"(x = {self.trailing_edge(p2[1]):.4g} m there)")
+        return None
+
+
+#: most plate triangles on any planform: the 80-division delta's 80² (≈ 1.5 GB to assemble and factor)
+MAX_PLATE_TRIANGLES = 6400
+#: most lattice vortices (wing + wake) on any planform: the km = 40 delta's 2220, rounded up
+MAX_VORTICES = 2400
+
+
+def mesh_rows(planform: Planform, divisions: int) -> list[tuple[float, int]]:
+    """Spanwise rows (y [m], chordwise intervals) of the general plate mesh (``geometry.plate_mesh``).
+
+    The element size is h = L/divisions (L = ``Planform.element_scale``, the root chord on the
+    delta); rows are b/round(b/h) apart (at least 2) and each row's chord is cut into
+    round(chord/h) intervals (at least 1; 0 at a pointed tip).
+    """
+    b = planform.half_span
+    h = planform.element_scale / divisions
+    n_rows = max(2, round(b / h))
+    rows = []
+    for j in range(n_rows + 1):
+        y = b * j / n_rows
+        ch = planform.chord(y)
+        rows.append((y, 0 if (j == n_rows and planform.tip_chord == 0) else max(1, round(ch / h))))
+    return rows
+
+
+def plate_triangles(planform: Planform, divisions: int) -> int:
+    """Number of plate triangles: one per row interval (divisions² on the 45° delta, either mesh)."""
+    r = mesh_rows(planform, divisions)
+    return sum(m0 + m1 for (_, m0), (_, m1) in zip(r[:-1], r[1:]))
+
+
+def lattice_strips(planform: Planform, km: int) -> list[tuple[float, float, int]]:
+    """Strips (y0, y1 [m], elements) of the general lattice (``aero.lattice.planform_lattice``).
+
+    Elements are Δx = L/km long (L = ``Planform.element_scale``: c/km on the delta), counted back from the trailing edge at mid-strip; the one at the
+    leading edge takes what is left, between Δx/2 and 3Δx/2 (the whole strip if shorter than Δx),
+    so a strip has max(1, round(chord/Δx)) elements (the 45° delta: km strips, km - j elements).
+    """
+    b = planform.half_span
+    d = planform.element_scale / km
+    n = max(2, round(b / d))
+    out = []
+    for k in range(n):
+        y0, y1 = b * k / n, b * (k + 1) / n
+        v = planform.chord(0.5 * (y0 + y1)) / d
+        out.append((y0, y1, max(1, math.floor(v + 0.5 + 1e-9))))
+    return out
+
+
+def lattice_vortices(planform: Planform, lattice: "Lattice") -> int:
+    """Wing + wake vortices of the lattice on ``planform``."""
+    strips = lattice_strips(planform, lattice.km)
+    return sum(m for _, _, m in strips) + len(strips) * lattice.wake_rows
 
 
 #: largest structured mesh: 80² triangles (≈ 30 000 Argyris DOFs, ≈ 1.5 GB to assemble and factor)
@@ -135,11 +290,13 @@ class Plate:
     ``in_plane_modes`` is not used and must be ``None``.
     """
 
-    thickness: float = 1.47e-3  #: h [m]
+    thickness: float = 1.47e-3  #: h [m] (at the root when ``tip_thickness`` is set)
+    #: thickness at the tip [m], varying linearly in y from ``thickness`` at the root; None: uniform
+    tip_thickness: float | None = None
     youngs_modulus: float = CALIBRATED_YOUNGS_MODULUS  #: E [Pa]
     poisson: float = 0.30  #: nu [-]
     density: float = 1190.0  #: rho_m [kg/m^3]
-    mesh_divisions: int = 30  #: structured divisions along the root (n^2 triangles)
+    mesh_divisions: int = 30  #: n: about n^2 triangles (the 45° delta: n divisions along the root, n^2 triangles)
     n_modes: int = 10  #: nxy transverse modes kept
     condensation: str = "modal"  #: "modal" (mxy in-plane modes, the paper's) or "exact" (FE space)
     in_plane_modes: int | None = 200  #: mxy for the modal condensation; None with "exact"
@@ -150,6 +307,10 @@ class Plate:
     def __post_init__(self) -> None:
         _numbers_finite(self)
         _require(self.thickness > 0, "thickness", "must be positive")
+        if self.tip_thickness is not None:
+            r = self.tip_thickness / self.thickness
+            _require(0.2 <= r <= 5.0, "tip_thickness", f"tip/root thickness ratio must lie in [0.2, 5] (got {r:.3g}): "
+                     "the plate stays a thin Kirchhoff plate of slowly varying thickness")
         _require(self.youngs_modulus > 0, "youngs_modulus", "must be positive")
         _require(-1 < self.poisson < 0.5, "poisson", "must lie in (-1, 0.5)")
         _require(self.density > 0, "density", "must be positive")
@@ -170,13 +331,18 @@ class Plate:
                      "is only used by condensation = 'modal' (the exact condensation keeps the whole in-plane space)")
 
     @property
+    def thickness_ratio(self) -> float:
+        """h_tip / h_root (1 for a uniform plate)."""
+        return 1.0 if self.tip_thickness is None else self.tip_thickness / self.thickness
+
+    @property
     def bending_stiffness(self) -> float:
-        """D = E h³ / (12 (1 - ν²)) [N m]."""
+        """D = E h³ / (12 (1 - ν²)) [N m] (at the root)."""
         return self.youngs_modulus * self.thickness**3 / (12.0 * (1.0 - self.poisson**2))
 
     @property
     def mass_per_area(self) -> float:
-        """m = ρ_m h [kg/m²]."""
+        """m = ρ_m h [kg/m²] (at the root)."""
         return self.density * self.thickness
 
 
@@ -186,16 +352,19 @@ PAPER_BODY_INTEGRALS = (3.045e-5, 4.58e-7, 7.657e-8)
 
 @dataclass(frozen=True, kw_only=True)
 class Store:
-    """External store on the leading edge (eqs 7–20, 27–28).
+    """External store under the wing (eqs 7–20, 27–28).
 
-    ``span_fraction`` is y_s/c of the fore attachment p1 = (y_s, y_s); the aft
-    attachment p2 = (y_s + e2, y_s).  ``body_integrals`` is ``"paper"`` (the
+    ``span_fraction`` is y_s/b of the fore attachment p1 (b the semi-span; y_s/c on
+    the 45° delta), which sits ``chord_fraction`` of the local chord behind the
+    leading edge (0: on it, the paper's p1 = (y_s, y_s)); the aft attachment is
+    p2 = p1 + (e2, 0).  ``body_integrals`` is ``"paper"`` (the
     paper's printed values), ``"geometric"`` (computed from the stated body) or a
     tuple of three floats [m³, m⁴, m⁵] with ∫S > 0, ∫S(x−e1)² > 0 and
     (∫S(x−e1))² ≤ ∫S ∫S(x−e1)² (Cauchy–Schwarz: any real body satisfies it).
     """
 
-    span_fraction: float = 0.29  #: y_s / c
+    span_fraction: float = 0.29  #: y_s / b (y_s / c on the 45° delta)
+    chord_fraction: float = 0.0  #: fore attachment behind the leading edge, in local chords
     e1: float = 0.127  #: store nose to pitch axis [m]
     e2: float = 0.10  #: fore to aft attachment [m]
     mass_store: float = 0.033  #: M1 [kg]
@@ -213,7 +382,8 @@ class Store:
             _require(len(tuple(bi)) == 3, "body_integrals", "needs three numbers")
             object.__setattr__(self, "body_integrals", tuple(float(v) for v in bi))
         _numbers_finite(self)
-        _require(0 <= self.span_fraction < 1, "span_fraction", "store span y_s/c must lie in [0, 1)")
+        _require(0 <= self.span_fraction < 1, "span_fraction", "store span y_s/b must lie in [0, 1)")
+        _require(0 <= self.chord_fraction < 1, "chord_fraction", "must lie in [0, 1) local chords")
         for name in ("e2", "mass_store", "pitch_inertia", "spring", "tube_diameter", "tube_length", "nose_length"):
             _require(getattr(self, name) > 0, name, "must be positive")
         _require(self.e1 >= 0, "e1", "must be non-negative")
@@ -258,7 +428,7 @@ class Freeplay:
 class Lattice:
     """Time-domain vortex lattice (eqs 23–26)."""
 
-    km: int = 15  #: elements along the root chord (Δ = c/km)
+    km: int = 15  #: elements along the root chord of the 45° delta (Δ = c/km; any planform: Δ = √(2S)/km)
     wake_rows: int = 35  #: wake elements behind the trailing edge per strip
     alpha: float = 0.99  #: relaxation of the last wake element, 0 < α ≤ 1
     pressure_point: str = "split"  #: "split" | "vortex" | "centre": where eq 26 evaluates ψ
@@ -340,13 +510,20 @@ class ModelConfig:
         c = self.planform.root_chord
         _require(self.plate.thickness <= 0.05 * c, "plate.thickness",
                  f"Kirchhoff plate theory needs h <= 0.05 c = {0.05 * c:.4g} m")
-        nv = self.lattice.n_vortices()
+        nv = lattice_vortices(self.planform, self.lattice)
         _require(self.rom.n_modes <= nv, "rom.n_modes", f"Ra = {self.rom.n_modes} is larger than the lattice "
                  f"({nv} vortices for km = {self.lattice.km}, wake_rows = {self.lattice.wake_rows})")
         if self.store is not None:
-            ymax = (c - self.store.e2) / c
-            _require(self.store.span_fraction <= ymax + 1e-12, "store.span_fraction",
-                     f"the store's aft attachment leaves the wing (y_s/c must be <= {ymax:.3f})")
+            s = self.store
+            why = self.planform.store_off_wing(s.span_fraction, s.chord_fraction, s.e2)
+            _require(why is None, "store.span_fraction", str(why))
+        n_tri = plate_triangles(self.planform, self.plate.mesh_divisions)
+        _require(n_tri <= MAX_PLATE_TRIANGLES, "plate.mesh_divisions",
+                 f"{n_tri} triangles on this planform; at most {MAX_PLATE_TRIANGLES} (the 80-division delta's "
+                 "2 x 80^2 plus headroom, about 1.5 GB to assemble and factor)")
+        _require(nv <= MAX_VORTICES, "lattice.km", f"{nv} vortices on this planform (km = {self.lattice.km}, "
+                 f"wake_rows = {self.lattice.wake_rows}); at most {MAX_VORTICES} (a dense eigen-decomposition "
+                 "of that size takes minutes)")
 
     @classmethod
     def preset(cls, name: str, base: "ModelConfig | None" = None) -> "ModelConfig":

@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import cache
-from .aero.lattice import VortexLattice, delta_lattice, vortex_lattice
+from .aero.lattice import VortexLattice, planform_lattice, vortex_lattice
 from .aero.rom import AeroStateSpace, LatticeEigen, full_state_space, lattice_eigen, reduced_state_space
 from .config import ROM, ConfigError, ModelConfig, Plate
 from .geometry import accelerometer_point, tip_point
@@ -82,7 +82,7 @@ def _build_wing(key: ModelConfig) -> WingModel:
 def _assemble_wing(key: ModelConfig) -> WingModel:
     t0 = time.perf_counter()
     modes = plate_modes(key.planform, key.plate)
-    geom = delta_lattice(key.planform, key.lattice)
+    geom = planform_lattice(key.planform, key.lattice)
     lat = vortex_lattice(geom)
     eig = lattice_eigen(lat)
     psi_c, dpx_c, _ = modes.evaluate(geom.points_colloc)

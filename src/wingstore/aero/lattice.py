@@ -18,6 +18,12 @@ Delta-wing diagonal
     mid-strip: its vortex and collocation point sit at the local quarter- and
     three-quarter-chord, so the lattice covers the true planform (area c²/2).
 
+Any other planform (``planform_lattice``)
+    The same construction: strips of width ≈ Δx at their mid-span chord, elements
+    Δx long from the trailing edge forward, the leading one between Δx/2 and
+    3Δx/2.  Bound vortices stay spanwise (a swept edge is a staircase of strips,
+    as the delta's is), converging to the swept sheet as the strips narrow.
+
 Nondimensional form (eq 24)
     With Γ = U Δx γ̂ and w = U ŵ the equations A γ̂ⁿ⁺¹ + B γ̂ⁿ = ŵⁿ⁺¹ do not depend
     on U when Δt = Δx/U.  Rows of the wing: ŵ = Σ K̂ γ̂ (eq 23).  Rows of the wake,
@@ -42,9 +48,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ..config import Lattice, Planform
+from ..config import Lattice, Planform, lattice_strips
 
-__all__ = ["LatticeGeometry", "VortexLattice", "vortex_lattice", "delta_lattice", "rectangular_lattice", "horseshoe_kernel"]
+__all__ = ["LatticeGeometry", "VortexLattice", "vortex_lattice", "planform_lattice", "delta_lattice",
+           "rectangular_lattice", "horseshoe_kernel"]
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -138,6 +145,54 @@ def delta_lattice(planform: Planform, lattice: Lattice) -> LatticeGeometry:
             area.append(a)
     sy = np.column_stack([np.arange(km) * d, (np.arange(km) + 1) * d])
     arrays = [np.array(strip), np.array(xv), np.array(xc), np.array(xm), np.array(area), sy, np.full(km, c)]
+    _freeze(*arrays)
+    return LatticeGeometry(
+        dx=d,
+        strip_y=arrays[5],
+        strip_te=arrays[6],
+        strip=arrays[0],
+        x_vortex=arrays[1],
+        x_colloc=arrays[2],
+        x_centre=arrays[3],
+        area=arrays[4],
+        wake_rows=lattice.wake_rows,
+        alpha=lattice.alpha,
+    )
+
+
+def planform_lattice(planform: Planform, lattice: Lattice, *, paper_delta: bool = True) -> LatticeGeometry:
+    """The lattice on any planform of ``wingstore.config.Planform`` (the paper's on the 45° delta).
+
+    Strips of width about Δx = L/km (``Planform.element_scale``; c/km on the delta) span the semi-span (``config.lattice_strips``); each
+    strip is treated at its mid-span chord, from the leading edge x_le to the trailing edge
+    x_te there (straight edges: the strip's true area is that chord times its width).
+    Its elements are Δx long, counted forward from the trailing edge; the leading one takes
+    the rest of the chord, between Δx/2 and 3Δx/2 (the paper's half element on the delta).
+    Every element carries its vortex and collocation point at its own quarter- and
+    three-quarter chord; the wake behind each strip's trailing edge is ``wake_rows`` × Δx.
+    On the paper's delta this is :func:`delta_lattice` to round-off; ``paper_delta=False``
+    builds it by the general construction anyway (for the test that says so).
+    """
+    if paper_delta and planform.is_paper_delta:
+        return delta_lattice(planform, lattice)
+    d = planform.element_scale / lattice.km
+    strips = lattice_strips(planform, lattice.km)
+    strip, x0s, chs = [], [], []
+    te = np.empty(len(strips))
+    for s_, (y0, y1, m) in enumerate(strips):
+        ym = 0.5 * (y0 + y1)
+        xle, xte = planform.leading_edge(ym), planform.trailing_edge(ym)
+        te[s_] = xte
+        fronts = np.concatenate([[xle], xte - d * np.arange(m - 1, 0, -1)])  # the leading one takes the rest
+        lengths = np.diff(np.concatenate([fronts, [xte]]))
+        strip += [s_] * m
+        x0s.append(fronts)
+        chs.append(lengths)
+    x0, ch = np.concatenate(x0s), np.concatenate(chs)
+    strip = np.array(strip)
+    sy = np.array([[y0, y1] for y0, y1, _ in strips])
+    width = (sy[:, 1] - sy[:, 0])[strip]
+    arrays = [strip, x0 + 0.25 * ch, x0 + 0.75 * ch, x0 + 0.5 * ch, ch * width, sy, te]
     _freeze(*arrays)
     return LatticeGeometry(
         dx=d,

@@ -10,7 +10,8 @@ w, w_x, w_y, w_xx, w_xy and the edge normal slope on the clamped root facets;
 w_yy (the curvature across the root) stays free.
 
 The mesh is in coordinates X = x/c; the physical matrices are
-K = (D/c²) K̃ and M = ρh c² M̃, so ω² = D λ̃ / (ρ h c⁴).
+K = (D/c²) K̃ and M = ρh c² M̃, so ω² = D λ̃ / (ρ h c⁴) (root values of D and ρh
+when the thickness varies along the span).  Any planform of ``wingstore.geometry``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from skfem import Basis, BilinearForm, ElementTriArgyris, MeshTri
 from skfem.helpers import dd, ddot, eye, trace
 
 from ..config import Planform, Plate
-from ..geometry import PlateMesh, plate_mesh
+from ..geometry import PlateMesh, plate_mesh, tip_point
 
 __all__ = ["PlateModes", "plate_modes", "probe_matrices", "bending_matrices"]
 
@@ -47,20 +48,27 @@ def argyris_basis(mesh: MeshTri, intorder: int = INTORDER) -> Basis:
     return Basis(mesh, ElementTriArgyris(), intorder=intorder)  # new element per Basis
 
 
-def bending_matrices(mesh: MeshTri, poisson: float, intorder: int = INTORDER):
-    """Scaled bending stiffness K̃ (D = 1) and mass M̃ (ρh = 1), and the Basis."""
+def bending_matrices(mesh: MeshTri, poisson: float, intorder: int = INTORDER, taper=None):
+    """Scaled bending stiffness K̃ (D = 1) and mass M̃ (ρh = 1), and the Basis.
+
+    ``taper`` (optional) maps the scaled coordinate Y to the thickness ratio h(Y)/h_root;
+    the stiffness is then weighted by its cube and the mass by it (linear-in-y thickness).
+    """
     basis = argyris_basis(mesh, intorder)
+
+    def ratio(w):
+        return 1.0 if taper is None else taper(w.x[1])
 
     @BilinearForm
     def bending(u, v, w):
         def moment(T):
             return (1.0 - poisson) * T + poisson * eye(trace(T), 2)
 
-        return ddot(moment(dd(u)), dd(v))
+        return ddot(moment(dd(u)), dd(v)) * ratio(w) ** 3
 
     @BilinearForm
     def mass(u, v, w):
-        return u * v
+        return u * v * ratio(w)
 
     return bending.assemble(basis), mass.assemble(basis), basis
 
@@ -139,18 +147,18 @@ class PlateModes:
 
     @cached_property
     def tip_displacement(self) -> np.ndarray:
-        """ψ_k at the tip (c, c), shape (n_modes,)."""
-        c = self.planform.root_chord
-        return self.evaluate(np.array([[c], [c]]))[0][0]
+        """ψ_k at the tip's trailing-edge corner (``geometry.tip_point``; (c, c) on the delta), (n_modes,)."""
+        return self.evaluate(tip_point(self.planform)[:, None])[0][0]
 
 
 def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) -> PlateModes:
-    """Solve K ψ = ω² M ψ for the partially clamped delta plate.
+    """Solve K ψ = ω² M ψ for the plate clamped on the root interval of ``planform``.
 
     Parameters
     ----------
     planform, plate
-        Geometry and material; ``plate.mesh_divisions`` sets the mesh.
+        Geometry and material; ``plate.mesh_divisions`` sets the mesh (``geometry.plate_mesh``),
+        ``plate.tip_thickness`` a thickness varying linearly in y (D ∝ h³, ρh ∝ h).
     n_modes
         Number of modes (default ``plate.n_modes``).
 
@@ -162,7 +170,10 @@ def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) ->
     n_modes = plate.n_modes if n_modes is None else n_modes
     pm = plate_mesh(planform, plate.mesh_divisions)
     mesh = skfem_mesh(pm)
-    k_s, m_s, basis = bending_matrices(mesh, plate.poisson)
+    c = planform.root_chord
+    t = plate.thickness_ratio
+    taper = None if t == 1.0 else (lambda Y: 1.0 + (t - 1.0) * Y * (c / planform.half_span))
+    k_s, m_s, basis = bending_matrices(mesh, plate.poisson, taper=taper)
     a, b = pm.clamp
     facets = mesh.facets_satisfying(lambda x: (np.abs(x[1]) < 1e-9) & (x[0] > a - 1e-9) & (x[0] < b + 1e-9))
     fixed = basis.get_dofs(facets).all(CLAMPED_DOFS)
@@ -172,14 +183,13 @@ def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) ->
     lam, vec = eigsh(kf, k=n_modes, M=mf, sigma=-1e-3, which="LM")
     order = np.argsort(lam)
     lam, vec = lam[order], vec[:, order]
-    c = planform.root_chord
     D, m = plate.bending_stiffness, plate.mass_per_area
     full = np.zeros((basis.N, n_modes))
     # normalise so that Φᵀ M_phys Φ = I with M_phys = m c² M̃
     vec = vec / np.sqrt(np.einsum("ik,ik->k", vec, mf @ vec))[None, :]
     full[free] = vec / np.sqrt(m * c**2)
     # deterministic signs: each mode's largest DOF of the displacement kind positive at the tip
-    tip_probe = probe_matrices(basis, np.array([[1.0], [1.0]]))[0]
+    tip_probe = probe_matrices(basis, tip_point(planform)[:, None] / c)[0]
     tip = np.asarray(tip_probe @ full).ravel()
     sign = np.where(np.abs(tip) > 1e-9 * np.abs(full).max(axis=0), np.sign(tip), 1.0)
     full *= sign[None, :]
