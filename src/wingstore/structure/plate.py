@@ -76,12 +76,19 @@ def bending_matrices(mesh: MeshTri, poisson: float, intorder: int = INTORDER, ta
 def probe_matrices(basis: Basis, xy: np.ndarray) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
     """Sparse matrices giving a FE function's value and X, Y gradient at points.
 
-    ``xy`` has shape (2, n) in the basis' (scaled) coordinates.  This extends
+    ``xy`` has shape (2, n) in the basis' (scaled) coordinates (points on the plate's
+    boundary; a corner a rounding error outside is moved 1e-12 inwards).  This extends
     ``Basis.probes`` (values only) to first derivatives with the same element
     calls.
     """
     xy = np.asarray(xy, dtype=float)
-    cells = basis.mesh.element_finder(mapping=basis.mapping)(*xy)
+    finder = basis.mesh.element_finder(mapping=basis.mapping)
+    try:
+        cells = finder(*xy)
+    except ValueError:  # a point on a corner can fall a rounding error outside: move it 1e-12 inwards
+        centre = basis.mesh.p.mean(axis=1)[:, None]
+        xy = xy + 1e-12 * (centre - xy)
+        cells = finder(*xy)
     local = basis.mapping.invF(xy[:, :, np.newaxis], tind=cells)
     vals, gx, gy = [], [], []
     for k in range(basis.Nbfun):
