@@ -217,8 +217,8 @@ class Planform:
         return None
 
 
-#: most plate triangles on any planform: the 80-division delta's 80² (≈ 1.5 GB to assemble and factor)
-MAX_PLATE_TRIANGLES = 6400
+#: most plate triangles on any planform: the 80-division delta's 80² (≈ 1.5 GB to assemble and factor) and headroom
+MAX_PLATE_TRIANGLES = 7200
 #: most lattice vortices (wing + wake) on any planform: the km = 40 delta's 2220, rounded up
 MAX_VORTICES = 2400
 
@@ -520,7 +520,7 @@ class ModelConfig:
         n_tri = plate_triangles(self.planform, self.plate.mesh_divisions)
         _require(n_tri <= MAX_PLATE_TRIANGLES, "plate.mesh_divisions",
                  f"{n_tri} triangles on this planform; at most {MAX_PLATE_TRIANGLES} (the 80-division delta's "
-                 "2 x 80^2 plus headroom, about 1.5 GB to assemble and factor)")
+                 "80^2 plus headroom, about 1.5 GB to assemble and factor)")
         _require(nv <= MAX_VORTICES, "lattice.km", f"{nv} vortices on this planform (km = {self.lattice.km}, "
                  f"wake_rows = {self.lattice.wake_rows}); at most {MAX_VORTICES} (a dense eigen-decomposition "
                  "of that size takes minutes)")

@@ -91,9 +91,9 @@ def mode_shapes_dataset(modes, n_grid: int = 41, config=None):
     """Plate mode shapes ψ_k(x, y) [1/√kg] on a regular grid (NaN off the wing)."""
     from ..geometry import inside_planform
 
-    c = modes.planform.root_chord
-    x = np.linspace(0.0, c, n_grid)
-    y = np.linspace(0.0, c, n_grid)
+    xs, ys = zip(*modes.planform.vertices)
+    x = np.linspace(min(xs), max(xs), n_grid)
+    y = np.linspace(0.0, max(ys), n_grid)
     X, Y = np.meshgrid(x, y, indexing="ij")
     pts = np.vstack([X.ravel(), Y.ravel()])
     inside = inside_planform(modes.planform, pts)
