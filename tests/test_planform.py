@@ -169,3 +169,15 @@ def test_modes_and_aero_commands(tmp_path, planform):
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert 1.5 < out["steady_lift_slope_per_rad"] < 5.0 and out["max_abs_eigenvalue"] < 1.0
+
+
+def test_tapered_plate_refuses_the_nonlinear_plate():
+    """The membrane of a tapered plate is not implemented: refused in one line rather than silently uniform."""
+    from wingstore.model import build_model
+
+    cfg = ModelConfig(planform=RECT, plate=Plate(mesh_divisions=6, n_modes=3, tip_thickness=1e-3,
+                                                 in_plane_modes=10), lattice=Lattice(km=4, wake_rows=4), store=None)
+    m = build_model(cfg)
+    assert m.wing.modes.n_modes == 3
+    with pytest.raises(ConfigError, match="^plate.tip_thickness: the nonlinear plate"):
+        m.cubic

@@ -89,10 +89,14 @@ def test_mesh_convergence_fast(ritz):
 @pytest.mark.slow
 @pytest.mark.parametrize("shape", [(1.0, 1.0, 0.0), (1.0, 2.0, 0.0), (0.5, 1.5, 30.0)])
 def test_mesh_convergence_study(ritz, shape):
-    """n = 10, 20, 30, 40: the largest error of the first five λ falls monotonically, to < 0.1 % at n = 40."""
+    """n = 10, 20, 30, 40: the FE λ (conforming, bounds from above) fall monotonically, their changes shrink,
+    and they stay within 2e-4 of the degree-20 Ritz values (on the swept plate the FE at n >= 20 is the lower,
+    i.e. better, of the two: Ritz converges slowly there because of the swept root's corners)."""
     tip, span, sweep = shape
     c = 0.381
     p = _planform(c, tip * c, span * c, sweep)
     ref = ritz(1.0, tip, span, sweep, degree=20)
-    e = [np.abs(_fe_lambda(p, n) / ref - 1).max() for n in (10, 20, 30, 40)]
-    assert np.all(np.diff(e) < 0) and e[-1] < 1e-3
+    lam = np.array([_fe_lambda(p, n) for n in (10, 20, 30, 40)])
+    d = np.abs(np.diff(lam, axis=0)).max(axis=1)
+    assert np.all(np.diff(lam, axis=0) < 1e-9 * lam[0]) and np.all(np.diff(d) < 0)
+    assert np.abs(lam[-1] / ref - 1).max() < 2e-4

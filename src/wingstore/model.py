@@ -113,9 +113,16 @@ def build_wing(config: ModelConfig | None = None) -> WingModel:
     return _build_wing(_wing_key(config or ModelConfig()))
 
 
+def _refuse_taper(wing: WingModel) -> None:
+    if wing.config.plate.tip_thickness is not None and wing.config.plate.thickness_ratio != 1.0:
+        raise ConfigError("plate.tip_thickness: the nonlinear plate (membrane) of a tapered plate is not "
+                          "implemented; a tapered plate has the linear analyses only (modes, aero, flutter)")
+
+
 @lru_cache(maxsize=8)
 def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
     """The condensed von Kármán force of ``wing``'s modes with ``plate``'s condensation (memoised, disk-cached)."""
+    _refuse_taper(wing)
     digest = cache.cache_key("von-karman", {"wing": wing.config, "condensation": plate.condensation,
                                             "in_plane_modes": plate.in_plane_modes})
     f = cache.load(digest, CubicPlateForce)
@@ -130,6 +137,7 @@ def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
 @lru_cache(maxsize=4)
 def large_deflection(wing: WingModel):
     """The large-deflection plate model of ``wing``'s modes (memoised, disk-cached; ~10 s to build)."""
+    _refuse_taper(wing)
     from .structure.large_deflection import LargeDeflectionROM, large_deflection_model
 
     digest = cache.cache_key("large-deflection", {"wing": wing.config})
