@@ -181,3 +181,22 @@ def test_tapered_plate_refuses_the_nonlinear_plate():
     assert m.wing.modes.n_modes == 3
     with pytest.raises(ConfigError, match="^plate.tip_thickness: the nonlinear plate"):
         m.cubic
+
+
+@pytest.mark.parametrize("p", [Planform(root_chord=C, tip_chord=C, semi_span=0.5, sweep_deg=0.0, clamp_start=0.0,
+                                        clamp_end=C), SWEPT], ids=["rectangle", "swept-tapered"])
+def test_flutter_rom_matches_full_lattice(p):
+    """A store off the leading edge (y_s = 0.6 b, 10 % chord) on new wings, small sizes: the rate-corrected
+    ROM's flutter speed within 1 % of the full lattice's (measured 0.11 % and 0.02 %; the paper's static ROM
+    is 1.2 % and 1.8 % high here)."""
+    from wingstore.analysis.flutter import flutter_speed
+    from wingstore.config import ROM
+    from wingstore.model import build_model
+
+    cfg = ModelConfig(planform=p, plate=Plate(mesh_divisions=10, n_modes=6, in_plane_modes=30),
+                      lattice=Lattice(km=8, wake_rows=16), rom=ROM(n_modes=9, correction="rate"),
+                      store=Store(span_fraction=0.6, chord_fraction=0.1))
+    m = build_model(cfg)
+    rom, full = flutter_speed(m), flutter_speed(m, full_lattice=True)
+    assert rom.speed is not None and full.speed is not None and 2.0 < full.speed < 60.0
+    assert abs(rom.speed / full.speed - 1) < 0.01
