@@ -38,7 +38,7 @@ def test_delta_mesh_is_the_structured_one():
     assert m.triangles.shape[1] == n * n and np.allclose(np.abs(area), 0.5 / n**2, rtol=1e-12)
 
 
-def test_general_mesher_would_move_the_delta():
+def test_general_mesher_would_move_the_delta(monkeypatch):
     """The row mesh on the delta has the same vertices but other diagonals: frequencies within 0.5 %, not equal.
     That is why the delta keeps its own mesh (today's numbers to round-off)."""
     a = plate_mesh(Planform(), 16)
@@ -47,12 +47,8 @@ def test_general_mesher_would_move_the_delta():
     fa = plate_modes(Planform(), Plate(mesh_divisions=16), n_modes=5).omega
     from wingstore.structure import plate as plate_module
 
-    orig = plate_module.plate_mesh
-    try:
-        plate_module.plate_mesh = lambda p, n: orig(p, n, paper_delta=False)
-        fb = plate_modes(Planform(), Plate(mesh_divisions=16), n_modes=5).omega
-    finally:
-        plate_module.plate_mesh = orig
+    monkeypatch.setattr(plate_module, "plate_mesh", lambda p, n: plate_mesh(p, n, paper_delta=False))
+    fb = plate_modes(Planform(), Plate(mesh_divisions=16), n_modes=5).omega
     rel = np.abs(fb / fa - 1)
     assert rel.max() < 5e-3 and rel.max() > 1e-8
 

@@ -170,7 +170,8 @@ class Planform:
     def contains(self, x, y, tol: float = 1e-9):
         """Whether points (x, y) [m] lie on the closed planform (``tol`` relative to the root chord)."""
         t = tol * self.root_chord
-        return (y >= -t) & (y <= self.half_span + t) & (x >= self.leading_edge(y) - t) & (x <= self.trailing_edge(y) + t)
+        inside_span = (y >= -t) & (y <= self.half_span + t)
+        return inside_span & (x >= self.leading_edge(y) - t) & (x <= self.trailing_edge(y) + t)
 
     @property
     def vertices(self) -> tuple[tuple[float, float], ...]:
@@ -250,9 +251,9 @@ def plate_triangles(planform: Planform, divisions: int) -> int:
 def lattice_strips(planform: Planform, km: int) -> list[tuple[float, float, int]]:
     """Strips (y0, y1 [m], elements) of the general lattice (``aero.lattice.planform_lattice``).
 
-    Elements are Δx = L/km long (L = ``Planform.element_scale``: c/km on the delta), counted back from the trailing edge at mid-strip; the one at the
-    leading edge takes what is left, between Δx/2 and 3Δx/2 (the whole strip if shorter than Δx),
-    so a strip has max(1, round(chord/Δx)) elements (the 45° delta: km strips, km - j elements).
+    Elements are Δx = L/km long (L = ``Planform.element_scale``: c/km on the delta), counted back
+    from the trailing edge at mid-strip; the one at the leading edge takes what is left, between
+    Δx/2 and 3Δx/2 (the whole strip if shorter than Δx), so a strip has max(1, round(chord/Δx)) elements (the 45° delta: km strips, km - j elements).
     """
     b = planform.half_span
     d = planform.element_scale / km

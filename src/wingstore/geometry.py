@@ -88,10 +88,11 @@ def plate_mesh(planform: Planform, divisions: int, *, paper_delta: bool = True) 
     The paper's 45° delta keeps its structured mesh of ``divisions**2`` right triangles,
     vertices (i/n, j/n), 0 <= j <= i <= n; any other planform gets the row mesh
     (:func:`_row_mesh`: rows about h = L/n apart, each chord cut into intervals of about h,
-    L = ``Planform.element_scale``).  Both put equally spaced vertices on the root (and the same vertices on the delta;
-    ``paper_delta=False`` gives the delta the row mesh, for the test that compares them).  The clamp ends are snapped to the
-    nearest root vertices (a warning is logged if that moves them), because clamp end
-    points off vertices make convergence non-monotone.
+    L = ``Planform.element_scale``).  Both put equally spaced vertices on the root (and the
+    same vertices on the delta; ``paper_delta=False`` gives the delta the row mesh, for the
+    test that compares them).  The clamp ends are snapped to the nearest root vertices (a
+    warning is logged if that moves them), because clamp end points off vertices make
+    convergence non-monotone.
     """
     n = int(divisions)
     if n < 4:

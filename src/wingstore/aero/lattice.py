@@ -163,9 +163,10 @@ def delta_lattice(planform: Planform, lattice: Lattice) -> LatticeGeometry:
 def planform_lattice(planform: Planform, lattice: Lattice, *, paper_delta: bool = True) -> LatticeGeometry:
     """The lattice on any planform of ``wingstore.config.Planform`` (the paper's on the 45° delta).
 
-    Strips of width about Δx = L/km (``Planform.element_scale``; c/km on the delta) span the semi-span (``config.lattice_strips``); each
-    strip is treated at its mid-span chord, from the leading edge x_le to the trailing edge
-    x_te there (straight edges: the strip's true area is that chord times its width).
+    Strips of width about Δx = L/km (``Planform.element_scale``; c/km on the delta) span the
+    semi-span (``config.lattice_strips``); each strip is treated at its mid-span chord, from the
+    leading edge x_le to the trailing edge x_te there (straight edges: the strip's true area is
+    that chord times its width).
     Its elements are Δx long, counted forward from the trailing edge; the leading one takes
     the rest of the chord, between Δx/2 and 3Δx/2 (the paper's half element on the delta).
     Every element carries its vortex and collocation point at its own quarter- and
