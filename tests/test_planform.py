@@ -115,6 +115,7 @@ def test_thickness_taper_uniform_is_no_taper():
      "case.toml:6: lattice.km"),
     ("[[store]]\nspan_fraction = 0.29\n[[store]]\nspan_fraction = 0.5\n", "case.toml:3: store"),
     ("[plate]\ntip_thickness = 1e-5\n", "case.toml:2: plate.tip_thickness"),
+    ("[store]\nspan_fraction = 0.29\n[sweep]\nstore_spans = [0.29, 0.8]\n", "case.toml:4: sweep.store_spans: 0.8"),
 ])
 def test_bad_planforms_refused_in_one_line(text, where):
     with pytest.raises(CaseFileError) as e:
