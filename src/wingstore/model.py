@@ -20,7 +20,7 @@ from functools import lru_cache
 import numpy as np
 
 from . import cache
-from .aero.lattice import VortexLattice, delta_lattice, vortex_lattice
+from .aero.lattice import VortexLattice, planform_lattice, vortex_lattice
 from .aero.rom import AeroStateSpace, LatticeEigen, full_state_space, lattice_eigen, reduced_state_space
 from .config import ROM, ConfigError, ModelConfig, Plate
 from .geometry import accelerometer_point, tip_point
@@ -82,7 +82,7 @@ def _build_wing(key: ModelConfig) -> WingModel:
 def _assemble_wing(key: ModelConfig) -> WingModel:
     t0 = time.perf_counter()
     modes = plate_modes(key.planform, key.plate)
-    geom = delta_lattice(key.planform, key.lattice)
+    geom = planform_lattice(key.planform, key.lattice)
     lat = vortex_lattice(geom)
     eig = lattice_eigen(lat)
     psi_c, dpx_c, _ = modes.evaluate(geom.points_colloc)
@@ -113,9 +113,16 @@ def build_wing(config: ModelConfig | None = None) -> WingModel:
     return _build_wing(_wing_key(config or ModelConfig()))
 
 
+def _refuse_taper(wing: WingModel) -> None:
+    if wing.config.plate.tip_thickness is not None and wing.config.plate.thickness_ratio != 1.0:
+        raise ConfigError("plate.tip_thickness: the nonlinear plate (membrane) of a tapered plate is not "
+                          "implemented; a tapered plate has the linear analyses only (modes, aero, flutter)")
+
+
 @lru_cache(maxsize=8)
 def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
     """The condensed von Kármán force of ``wing``'s modes with ``plate``'s condensation (memoised, disk-cached)."""
+    _refuse_taper(wing)
     digest = cache.cache_key("von-karman", {"wing": wing.config, "condensation": plate.condensation,
                                             "in_plane_modes": plate.in_plane_modes})
     f = cache.load(digest, CubicPlateForce)
@@ -130,6 +137,7 @@ def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
 @lru_cache(maxsize=4)
 def large_deflection(wing: WingModel):
     """The large-deflection plate model of ``wing``'s modes (memoised, disk-cached; ~10 s to build)."""
+    _refuse_taper(wing)
     from .structure.large_deflection import LargeDeflectionROM, large_deflection_model
 
     digest = cache.cache_key("large-deflection", {"wing": wing.config})
