@@ -21,10 +21,10 @@ from matplotlib.ticker import LogFormatter, NullFormatter  # noqa: E402
 from .. import paper  # noqa: E402
 from ..analysis.lco import poincare_points, spectrum  # noqa: E402
 from ..io.files import save_figure  # noqa: E402
+from ..plotting import gap_colour  # noqa: E402
 
 __all__ = ["make_figures"]
 
-GAP_COLOURS = {0.0: "k", 0.5: "tab:blue", 1.0: "tab:orange", 1.5: "tab:green", 2.0: "tab:red"}
 IC_STYLES = {"IC1": "o-", "IC2": "s--", "IC3": "^:"}
 CONVERGED = dict(ls="--", lw=1.0, alpha=0.55)
 LARGE_DEFLECTION = dict(ls=":", lw=1.3, alpha=0.8)
@@ -42,8 +42,7 @@ def _log_y(ax) -> None:
     ax.yaxis.set_minor_formatter(NullFormatter())
 
 
-def _colour(d):
-    return GAP_COLOURS.get(round(float(d), 6), None)
+_colour = gap_colour
 
 
 def _thin(t, *ys):
@@ -106,15 +105,18 @@ def fig4_flutter(fb, fbc=None):
     return fig
 
 
-def _amplitude_panels(curves, xlabel, overlays=()):
-    """Two log panels, w_tip rms / h and β rms, from [(x, w, beta, style, colour, label)] and overlays
-    [(curves, line style)] of the other models."""
+def _amplitude_panels(curves, xlabel, overlays=(), model="paper method"):
+    """Two log panels, w_tip rms / h and β rms, from [(x, w, beta, style, colour, label)] of ``model`` and
+    overlays [(curves, line style, model tag)] of the other models.  Colours are the gaps (or initial
+    conditions); the legend names every model by its line style."""
+    from matplotlib.lines import Line2D
+
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
-    for group, kw in ((curves, {}), *overlays):
+    for group, kw in ((curves, {}), *((c, k) for c, k, _ in overlays)):
         for x, w, b, style, colour, label in group:
             o = np.argsort(x)
             fmt = () if kw else (style,)
-            a1.plot(x[o], w[o], *fmt, ms=3, color=colour, label=label, **kw)
+            a1.plot(x[o], w[o], *fmt, ms=3, color=colour, label=None if kw else label, **kw)
             a2.plot(x[o], b[o], *fmt, ms=3, color=colour, **kw)
     a1.set_ylabel("wing-tip rms $w/h$")
     a2.set_ylabel(r"store pitch rms $\beta$ [deg]")
@@ -122,7 +124,14 @@ def _amplitude_panels(curves, xlabel, overlays=()):
         a.set_xlabel(xlabel)
         _log_y(a)
         a.grid(alpha=0.3, which="major")
-    a1.legend(fontsize=7, ncol=2)
+    handles, labels = a1.get_legend_handles_labels()
+    if overlays:
+        handles.append(Line2D([], [], color="grey", marker="o", ms=3))
+        labels.append(model)
+        for _, kw, tag in overlays:
+            handles.append(Line2D([], [], color="grey", **kw))
+            labels.append(tag.strip(" ()"))
+    a1.legend(handles, labels, fontsize=7, ncol=2)
     return fig
 
 
@@ -140,7 +149,7 @@ def fig_amplitude(ds, span, ic="IC1"):
                 out.append((*_curve(sw, sel, "speed_ratio"), "o-", _colour(d), f"d = {d:g}{tag}"))
         return out
 
-    over = [(curves(ds[f"sweep{sfx}"], ""), kw) for sfx, kw, _ in OVERLAYS if f"sweep{sfx}" in ds]
+    over = [(curves(ds[f"sweep{sfx}"], ""), kw, tag) for sfx, kw, tag in OVERLAYS if f"sweep{sfx}" in ds]
     return _amplitude_panels(curves(ds["sweep"], ""), "$U/U_f$", over)
 
 
@@ -169,7 +178,7 @@ def fig_initial_conditions(sw, span, gap):
     for ic, style in IC_STYLES.items():
         sel = _select(sw, store_span=span, gap_ratio=gap, ic=ic)
         if sel.any():
-            curves.append((*_curve(sw, sel, "speed"), style, None, ic.replace("IC", "I.C.")))
+            curves.append((*_curve(sw, sel, "speed"), style, None, ic.replace("IC", "I.C.") + " (paper method)"))
     return _amplitude_panels(curves, "flow velocity $U$ [m/s]")
 
 
@@ -179,7 +188,7 @@ def fig21_beta0(ds):
                  b0["beta_rms_deg"].isel(gap_ratio=k).values, "o-", _colour(d), f"d = {d:g}{tag}")
                 for k, d in enumerate(b0["gap_ratio"].values)]
 
-    over = [(curves(ds[f"beta0{sfx}"], ""), kw) for sfx, kw, _ in OVERLAYS if f"beta0{sfx}" in ds]
+    over = [(curves(ds[f"beta0{sfx}"], ""), kw, tag) for sfx, kw, tag in OVERLAYS if f"beta0{sfx}" in ds]
     fig = _amplitude_panels(curves(ds["beta0"], ""), r"initial store pitch $\beta(0)$ [deg]", over)
     for d, (lo, hi) in paper.BETA0_JUMP_DEG.items():
         fig.axes[0].axvspan(lo, hi, color=_colour(d), alpha=0.12)
@@ -277,7 +286,7 @@ def fig_accel_rms(dsets, gaps, with_pitch: bool):
     cols = len(gaps) + int(with_pitch)
     fig, axes = plt.subplots(1, cols, figsize=(4.6 * cols, 3.8), squeeze=False)
     span = 0.68
-    runs = [(dsets["sweep"], {}, "")] + [(dsets[f"sweep{sfx}"], kw, tag) for sfx, kw, tag in OVERLAYS
+    runs = [(dsets["sweep"], {}, " (paper method)")] + [(dsets[f"sweep{sfx}"], kw, tag) for sfx, kw, tag in OVERLAYS
                                          if f"sweep{sfx}" in dsets]
     for k, d in enumerate(gaps):
         ax = axes[0, k]
@@ -309,40 +318,18 @@ def fig_branches(branches: dict, sw, span):
     """Beyond the paper: the bifurcation diagram at one store span for d = 0, 0.5, 1.0 — LCO branches (harmonic
     balance) with their stability (solid: stable, dashed: unstable, thin: not analysed), folds (x), bifurcations
     (triangles), and the marched sweep's I.C.1–3 points."""
+    from .. import plotting
+
     gaps = [d for (s, d) in branches if abs(s - span) < 1e-9]
     fig, axes = plt.subplots(1, len(gaps), figsize=(4.6 * len(gaps), 3.9), squeeze=False)
     for ax, d in zip(axes[0], gaps):
-        br = branches[(span, d)]
-        for b in range(br.sizes.get("branch", 0)):
-            n = int(br["n_points"].values[b])
-            U = br["speed_m_s"].values[b, :n]
-            w = br["w_tip_rms_over_h"].values[b, :n]
-            known = br["n_unstable"].values[b, :n] >= 0
-            stable = br["stable"].values[b, :n]
-            # each segment drawn by the stability of its nearest analysed point
-            idx = np.flatnonzero(known)
-            for j in range(n - 1):
-                if idx.size:
-                    k = idx[np.argmin(np.abs(idx - j))]
-                    style = dict(color="tab:blue", lw=1.6) if stable[k] else dict(color="tab:red", lw=1.2, ls="--")
-                else:
-                    style = dict(color="grey", lw=0.8)
-                ax.plot(U[j:j + 2], w[j:j + 2], **style)
-        for j in range(br.sizes.get("fold", 0)):
-            ax.plot(br["fold_speed_m_s"].values[j], br["fold_w_tip_rms_over_h"].values[j], "kx", ms=7)
-        for j in range(br.sizes.get("bifurcation", 0)):
-            ax.plot(br["bifurcation_speed_m_s"].values[j], br["bifurcation_w_tip_rms_over_h"].values[j], "k^", ms=5,
-                    mfc="none")
+        plotting.branches(branches[(span, d)], ax=ax, label="paper method")
         for ic, mk in (("IC1", "o"), ("IC2", "s"), ("IC3", "^")):
             sel = _select(sw, store_span=span, gap_ratio=d, ic=ic)
             if sel.any():
                 ax.plot(sw["speed"].values[sel], sw["w_tip_rms_over_h"].values[sel], mk, ms=3, color="k", alpha=0.5,
                         mfc="none", label=f"march, {ic.replace('IC', 'I.C.')}")
         ax.set_title(f"d = {d:g}", fontsize=9, loc="left")
-        ax.set_xlabel("flow velocity $U$ [m/s]")
-        ax.set_ylabel("wing-tip rms $w/h$")
-        ax.set_ylim(bottom=0)
-        ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=6)
     return fig
 
@@ -350,26 +337,10 @@ def fig_branches(branches: dict, sw, span):
 def fig_basins(bs):
     """Beyond the paper: the basins of attraction at one speed (each initial condition coloured by the attractor it
     reaches), with the unstable LCOs at that speed projected onto the (β, w_tip) plane."""
-    from matplotlib.colors import ListedColormap
+    from .. import plotting
 
-    n = bs.sizes["attractor"]
-    cmap = ListedColormap(plt.get_cmap("tab10").colors[: max(n, 1)])
-    fig, ax = plt.subplots(figsize=(10, 5))
-    b0, w0 = bs["beta0"].values, bs["tip0"].values
-    im = ax.pcolormesh(b0, w0, bs["basin"].values.T, cmap=cmap, vmin=-0.5, vmax=n - 0.5, shading="nearest")
-    if "orbit_beta_deg" in bs:
-        for k in range(bs.sizes["orbit"]):
-            ax.plot(bs["orbit_beta_deg"].values[k], bs["orbit_tip_over_h"].values[k], "w-", lw=1.2)
-            ax.plot(bs["orbit_beta_deg"].values[k], bs["orbit_tip_over_h"].values[k], "k--", lw=0.8,
-                    label="unstable LCO at this speed (projection)" if k == 0 else None)
-        ax.legend(fontsize=7, loc="upper right")
-    cb = fig.colorbar(im, ax=ax, ticks=range(n))
-    cb.ax.set_yticklabels([f"{str(bs['label'].values[a])} ({int(bs['count'].values[a])} runs)" for a in range(n)],
-                          fontsize=7)
-    ax.set_xlim(b0[0], b0[-1])
-    ax.set_ylim(w0[0], w0[-1])
-    ax.set_xlabel(r"initial store pitch $\beta(0)$ [deg]")
-    ax.set_ylabel("initial tip displacement $w(0)/h$ (first mode)")
+    fig = plt.figure(figsize=(12, 5))
+    plotting.basins(bs, ax=fig.add_axes((0.06, 0.12, 0.5, 0.8)))
     return fig
 
 
@@ -500,7 +471,8 @@ def make_figures(ds: dict, out_dir, pdf: bool = True) -> list[dict]:
     for name, draw, caption in specs:
         fig = draw()
         fig.suptitle(caption.split(":")[0], fontsize=9, x=0.01, ha="left")
-        fig.tight_layout(rect=(0, 0, 1, 0.97))
+        if any(ax.get_subplotspec() is not None for ax in fig.axes):  # figures placed by hand keep their layout
+            fig.tight_layout(rect=(0, 0, 1, 0.97))
         png = out / f"{name}.png"
         save_figure(fig, png, dpi=110)
         pdf_path = None

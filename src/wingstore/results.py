@@ -1,0 +1,383 @@
+"""Results of the studies of :class:`wingstore.WingStore`: data that shows and saves itself.
+
+Every result has
+
+* ``to_dataset()`` — an :class:`xarray.Dataset` with ``units`` and ``long_name`` on every
+  variable and the model's provenance (the same variables as the command line's NetCDF files);
+* ``to_netcdf(path)`` — that dataset written atomically (:func:`wingstore.io.results.write_dataset`);
+* ``to_dict()`` — plain values, what the command line prints with ``--json``;
+* ``plot(ax=None)`` — its natural picture on matplotlib Axes (created when not given; matplotlib
+  is imported only here), returning the Axes;
+* a short ``repr``.
+
+The pictures are the functions of :mod:`wingstore.plotting`, the same ones the report uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+__all__ = ["Modes", "Flutter", "FlutterBoundary", "Runs", "Branches", "Basins", "SweepTable"]
+
+
+class _Result:
+    """What every result shares: NetCDF and JSON views of :meth:`to_dataset` / :meth:`to_dict`."""
+
+    def to_dataset(self):  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def to_dict(self) -> dict:  # pragma: no cover - every subclass defines it
+        raise NotImplementedError
+
+    def to_netcdf(self, path):
+        """Write :meth:`to_dataset` to ``path`` (NetCDF-4, atomically); returns the path."""
+        from .io.results import write_dataset
+
+        return write_dataset(self.to_dataset(), path)
+
+
+def _provenance(system) -> dict:
+    from .io.results import provenance
+
+    return provenance(study=system.study, case_file=None)
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Modes(_Result):
+    """Plate-alone and wing/store natural frequencies, and the plate's mode shapes."""
+
+    system: object  #: the :class:`~wingstore.WingStore`
+    model: object  #: its built :class:`~wingstore.model.AeroelasticModel`
+
+    @property
+    def plate_frequencies_hz(self) -> np.ndarray:
+        """Plate-alone natural frequencies [Hz]."""
+        return np.asarray(self.model.wing.modes.frequencies_hz, dtype=float)
+
+    @property
+    def wing_store_frequencies_hz(self) -> np.ndarray | None:
+        """Natural frequencies of the wing with its store at zero airspeed [Hz] (``None``: no store)."""
+        if not self.model.has_store:
+            return None
+        return np.asarray(self.model.structure.natural_frequencies()[0], dtype=float)
+
+    def to_dict(self) -> dict:
+        """The frequencies as plain values (the keys of ``wingstore modes --json``)."""
+        from . import paper
+
+        cfg = self.system.config
+        out = {"model": self.system.name,
+               "plate_frequencies_hz": self.plate_frequencies_hz.tolist(),
+               "paper_plate_frequencies_hz": list(paper.PLATE_FREQUENCIES_HZ),
+               "store_pitch_frequency_hz": cfg.store.pitch_frequency_hz if cfg.store is not None else None,
+               "paper_store_pitch_frequency_hz": paper.STORE_PITCH_FREQUENCY_HZ,
+               "youngs_modulus_pa": cfg.plate.youngs_modulus}
+        if self.model.has_store:
+            out["store_span"] = self.system.store_span
+            out["wing_store_frequencies_hz"] = self.wing_store_frequencies_hz.tolist()
+        return out
+
+    def to_dataset(self, n_grid: int = 41):
+        """The plate's mode shapes on a regular grid and its frequencies."""
+        from .io.results import mode_shapes_dataset
+
+        ds = mode_shapes_dataset(self.model.wing.modes, n_grid=n_grid, config=self.system.config)
+        ds.attrs.update(_provenance(self.system))
+        return ds
+
+    def plot(self, ax=None, mode: int = 1):
+        """Contours of plate mode ``mode`` (1-based) on the planform, its frequency in the title."""
+        from . import plotting
+
+        return plotting.mode_shape(self.to_dataset(), mode, ax=ax)
+
+    def __repr__(self) -> str:
+        f = ", ".join(f"{v:.2f}" for v in self.plate_frequencies_hz[:5])
+        return f"Modes({self.system.name}: plate {f} ... Hz)"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Flutter(_Result):
+    """Linear flutter of one system; :meth:`plot` draws its V-g diagram."""
+
+    system: object
+    result: object  #: :class:`wingstore.analysis.flutter.FlutterResult`
+    full_lattice: bool = False
+
+    @property
+    def speed_m_s(self) -> float | None:
+        """U_f [m/s] (``None``: no flutter in the speed range)."""
+        return self.result.speed
+
+    @property
+    def frequency_hz(self) -> float | None:
+        """Flutter frequency [Hz]."""
+        return self.result.frequency_hz
+
+    @property
+    def message(self) -> str:
+        """A sentence on the outcome."""
+        return self.result.message
+
+    def to_dict(self) -> dict:
+        """The keys of ``wingstore flutter --json``."""
+        return self.result.to_dict()
+
+    def vg(self, speeds=None):
+        """The V-g / V-f data (:class:`~wingstore.analysis.flutter.VgData`) over ``speeds`` [m/s]
+        (default: 40 speeds up to 1.5 U_f, or over the search range)."""
+        from .analysis.flutter import vg_sweep
+
+        if speeds is None:
+            lo, hi = self.result.speed_range
+            top = min(hi, 1.5 * self.speed_m_s) if self.speed_m_s else hi
+            speeds = np.linspace(max(lo, 0.2 * top), top, 40)
+        return vg_sweep(self.system.model, np.asarray(speeds, dtype=float), full_lattice=self.full_lattice)
+
+    @cached_property
+    def _vg(self):
+        return self.vg()
+
+    def to_dataset(self):
+        """The V-g data with the flutter point as attributes."""
+        from .io.results import jsonable, vg_dataset
+
+        ds = vg_dataset(self._vg, self.system.config)
+        ds.attrs.update(_provenance(self.system))
+        for k, v in jsonable(self.to_dict()).items():
+            if v is not None and not isinstance(v, (dict, list)):
+                ds.attrs[k] = v
+        return ds
+
+    def plot(self, ax=None):
+        """V-g diagram: growth rate of each root against the airspeed, the flutter point marked."""
+        from . import plotting
+
+        return plotting.vg(self._vg, self.speed_m_s, ax=ax, label=self.system.name)
+
+    def __repr__(self) -> str:
+        return f"Flutter({self.system.name}, store_span={self.system.store_span}: {self.message})"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class FlutterBoundary(_Result):
+    """Flutter speed and frequency against the store location."""
+
+    system: object
+    results: tuple  #: one :class:`Flutter` per store location
+
+    @property
+    def store_spans(self) -> np.ndarray:
+        """y_s/c of each point (NaN: no store)."""
+        return np.array([np.nan if r.system.store_span is None else r.system.store_span for r in self.results])
+
+    @property
+    def speeds_m_s(self) -> np.ndarray:
+        """U_f [m/s] (NaN where none was found)."""
+        return np.array([np.nan if r.speed_m_s is None else r.speed_m_s for r in self.results])
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """Flutter frequencies [Hz]."""
+        return np.array([np.nan if r.frequency_hz is None else r.frequency_hz for r in self.results])
+
+    def to_dict(self) -> dict:
+        """A list of the flutter points (``wingstore flutter --store-span a,b,c --json``)."""
+        return {"model": self.system.name, "points": [r.to_dict() for r in self.results]}
+
+    def to_dataset(self):
+        """Flutter speed and frequency along ``store_span``."""
+        from .io.results import table_dataset
+
+        return table_dataset("store_span", {
+            "flutter_speed": (self.speeds_m_s, "m/s", "linear flutter speed U_f"),
+            "flutter_frequency": (self.frequencies_hz, "Hz", "flutter frequency")},
+            coords={"store_span": (self.store_spans, "1", "store location y_s/c (NaN: no store)")},
+            attrs=_provenance(self.system))
+
+    def plot(self, ax=None):
+        """U_f against y_s/c (paper Fig. 4a)."""
+        from . import plotting
+
+        return plotting.flutter_boundary(self.store_spans, self.speeds_m_s, ax=ax, label=self.system.name)
+
+    def __repr__(self) -> str:
+        return f"FlutterBoundary({self.system.name}, {len(self.results)} store locations)"
+
+
+#: the per-case metrics of :meth:`Runs.metrics`, in order
+METRICS = ("w_tip_rms_over_h", "w_tip_peak_over_h", "beta_rms_deg", "beta_mean_deg", "beta_peak_deg",
+           "accel_rms_m_s2", "frequency_hz", "beta_frequency_hz", "classification", "validity",
+           "lyapunov_exponent_per_s", "lyapunov_error_per_s")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Runs(_Result):
+    """Time histories of a batch of nonlinear runs and their LCO metrics."""
+
+    system: object
+    histories: object  #: :class:`wingstore.analysis.simulate.TimeHistories`
+    metrics_: object  #: :class:`wingstore.analysis.lco.LCOMetrics`
+    flutter_speed: float | None = None  #: U_f [m/s] of the system (the U/Uf axis)
+
+    def __len__(self) -> int:
+        return len(self.histories)
+
+    def row(self, i: int) -> dict:
+        """Case ``i``: its inputs, status and metrics (``wingstore simulate --json``)."""
+        c = self.histories.cases[i]
+        m = self.metrics_.row(i)
+        m["frequency_hz"] = m.pop("lco_frequency_hz")
+        uf = self.flutter_speed
+        return {"model": self.histories.model, "status": self.histories.status[i], "store_span": c.store_span,
+                "gap_ratio": c.gap_ratio, "ic": c.ic.name, "flutter_speed_m_s": uf, "speed_m_s": c.speed,
+                "speed_ratio": c.speed / uf if uf else None, "duration_s": self.system.sweep_settings.duration,
+                **m}
+
+    def metrics(self):
+        """One row per case (a :class:`pandas.DataFrame`): inputs, status and every metric."""
+        import pandas as pd
+
+        return pd.DataFrame([self.row(i) for i in range(len(self))])
+
+    def to_dict(self) -> dict:
+        """``{"model": ..., "cases": [row, ...]}`` (one case: that row, as ``wingstore simulate --json``)."""
+        from .io.results import jsonable
+
+        rows = [jsonable(self.row(i)) for i in range(len(self))]
+        return rows[0] if len(rows) == 1 else {"model": self.histories.model, "cases": rows}
+
+    def to_dataset(self):
+        """The records (case, sample) with every metric and the speed ratio per case."""
+        from .io.results import histories_dataset
+
+        ds = histories_dataset(self.histories, self.system.config)
+        ds.attrs.update(_provenance(self.system))
+        table = self.metrics()
+        units = {"w_tip_rms_over_h": ("1", "LCO rms of w_tip/h over the kept record"),
+                 "w_tip_peak_over_h": ("1", "peak |w_tip|/h over the kept record"),
+                 "beta_rms_deg": ("degree", "rms store pitch"), "beta_mean_deg": ("degree", "mean store pitch"),
+                 "beta_peak_deg": ("degree", "peak |store pitch|"),
+                 "accel_rms_m_s2": ("m/s2", "rms acceleration at the trailing-edge mid-span"),
+                 "frequency_hz": ("Hz", "dominant frequency of w_tip"),
+                 "beta_frequency_hz": ("Hz", "dominant frequency of the store pitch"),
+                 "classification": ("1", "class of the response (docs/conventions.md)"),
+                 "validity": ("1", "ok, or why the response lies outside the model's validity"),
+                 "lyapunov_exponent_per_s": ("1/s", "largest Lyapunov exponent (NaN: not computed)"),
+                 "lyapunov_error_per_s": ("1/s", "its standard error"),
+                 "speed_ratio": ("1", "U/U_f")}
+        for name, (u, ln) in units.items():
+            col = table[name]
+            if name in ("classification", "validity"):
+                values = np.array([str(v) for v in col], dtype=str)
+            else:
+                values = np.array([np.nan if v is None else float(v) for v in col], dtype=float)
+            ds[name] = ("case", values, {"units": u, "long_name": ln})
+        return ds
+
+    def plot(self, ax=None):
+        """One case: history, spectrum and phase plane; several: LCO rms against U/U_f, one line per gap."""
+        from . import plotting
+
+        if len(self) == 1:
+            return plotting.history(self.to_dataset().isel(case=0), axes=ax)
+        x = "speed_ratio" if self.flutter_speed else "speed"
+        return plotting.amplitude(self.to_dataset(), x=x, ax=ax, label=self.system.name)
+
+    def __repr__(self) -> str:
+        n_div = sum(s == "diverged" for s in self.histories.status)
+        return f"Runs({self.histories.model}, {len(self)} cases, {n_div} diverged)"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Branches(_Result):
+    """LCO branches with their Floquet stability, folds and bifurcations."""
+
+    system: object
+    dataset: object  #: the :func:`wingstore.analysis.branches.lco_branches` Dataset
+
+    def to_dataset(self):
+        """The branch Dataset (``branch``, ``point``, ``fold``, ``bifurcation`` ...)."""
+        return self.dataset
+
+    def to_dict(self) -> dict:
+        """The keys of ``wingstore branches --json``."""
+        from .analysis.branches import branches_to_dict
+
+        return {"model": self.system.name, "store_span": self.system.store_span,
+                "gap_ratio": self.system.gap_ratio, **branches_to_dict(self.dataset),
+                "seconds": float(self.dataset.attrs.get("seconds", float("nan")))}
+
+    def plot(self, ax=None):
+        """The bifurcation diagram: LCO rms against U, solid where stable, dashed where unstable."""
+        from . import plotting
+
+        return plotting.branches(self.dataset, ax=ax, label=self.system.name)
+
+    def __repr__(self) -> str:
+        return (f"Branches({self.system.name}, d = {self.system.gap_ratio:g}: "
+                f"{self.dataset.sizes.get('branch', 0)} branches, {self.dataset.sizes.get('fold', 0)} folds)")
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class Basins(_Result):
+    """Basins of attraction over β(0) x w_tip(0) at one speed."""
+
+    system: object
+    dataset: object  #: the :func:`wingstore.analysis.basins.basin_map` Dataset
+
+    def to_dataset(self):
+        """The basin map Dataset."""
+        return self.dataset
+
+    def to_dict(self) -> dict:
+        """The keys of ``wingstore basins --json``."""
+        ds = self.dataset
+        return {"model": self.system.name, "store_span": ds.attrs["store_span"], "speed_m_s": ds.attrs["speed_m_s"],
+                "gap_ratio": ds.attrs["gap_ratio"], "n_cases": int(ds.attrs["n_cases"]),
+                "seconds": float(ds.attrs["seconds"]),
+                "attractors": [{"label": str(ds["label"].values[a]), "kind": str(ds["kind"].values[a]),
+                                "count": int(ds["count"].values[a]),
+                                "w_tip_rms_over_h": float(ds["attractor_w_tip_rms_over_h"].values[a]),
+                                "beta_mean_deg": float(ds["attractor_beta_mean_deg"].values[a]),
+                                "frequency_hz": float(ds["attractor_frequency_hz"].values[a])}
+                               for a in range(ds.sizes["attractor"])]}
+
+    def plot(self, ax=None):
+        """The map: each initial condition coloured by the attractor it reaches."""
+        from . import plotting
+
+        return plotting.basins(self.dataset, ax=ax)
+
+    def __repr__(self) -> str:
+        ds = self.dataset
+        return f"Basins({self.system.name}, {int(ds.attrs['n_cases'])} runs, {ds.sizes['attractor']} attractors)"
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class SweepTable(_Result):
+    """The combined table of a sweep: one row per case."""
+
+    system: object
+    dataset: object = field(repr=False)  #: the ``sweep.nc`` Dataset
+
+    def to_dataset(self):
+        """The table (dimension ``case``)."""
+        return self.dataset
+
+    def to_dict(self) -> dict:
+        """The number of cases and statuses."""
+        st = self.dataset["status"].values.astype(str)
+        return {"model": self.system.name, "n_cases": int(st.size), "n_diverged": int((st == "diverged").sum())}
+
+    def plot(self, ax=None):
+        """LCO rms against U/U_f, one line per gap (and initial condition)."""
+        from . import plotting
+
+        return plotting.amplitude(self.dataset, x="speed_ratio", ax=ax, label=self.system.name)
+
+    def __repr__(self) -> str:
+        return f"SweepTable({self.system.name}, {self.dataset.sizes['case']} cases)"

@@ -1,0 +1,374 @@
+"""One aeroelastic system and its studies: ``wingstore.WingStore``.
+
+A :class:`WingStore` is a frozen description of one wing/store system — a named model
+(``paper``, ``converged``, ``large-deflection``) with any keys of the case file
+overridden, the store location and its freeplay gap, and the settings of the time
+march and of a sweep.  Its methods are the studies; each returns a result object of
+:mod:`wingstore.results` that prints a short summary, converts itself to an
+:class:`xarray.Dataset` (``to_dataset``), a NetCDF file (``to_netcdf``) and the
+command line's JSON (``to_dict``), and draws its natural picture (``plot``)::
+
+    import wingstore as ws
+
+    wing = ws.WingStore.preset("paper", store_span=0.68)
+    f = wing.flutter()
+    runs = wing.simulate(speed_ratio=[0.9, 1.1, 1.22], gap_ratio=[0.0, 0.5], ic=1, duration=2.0)
+    runs.metrics()
+
+The built model (plate modes, lattice, ROM) is built once per configuration and kept in
+memory and in the model cache (:mod:`wingstore.model`); a system is cheap to copy with
+:meth:`WingStore.replace`.  Every input is validated by the configuration classes of
+:mod:`wingstore.config`, so a bad value is refused with a one-line
+:class:`~wingstore.config.ConfigError` naming it before any work starts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .config import MODELS, Case, ConfigError, InitialCondition, Integrator, ModelConfig, Study, Sweep
+
+__all__ = ["WingStore"]
+
+_UNSET = object()
+#: the case-file tables :meth:`WingStore.replace` takes as keyword dictionaries
+TABLES = ("planform", "plate", "store", "freeplay", "lattice", "rom", "air", "damping", "integrator", "sweep")
+
+
+def _as_list(value) -> list:
+    """A scalar or a sequence as a list (strings and ``None`` are scalars)."""
+    if value is None or isinstance(value, (str, bytes)) or np.ndim(value) == 0:
+        return [value]
+    return list(value)
+
+
+@dataclass(frozen=True, kw_only=True)
+class WingStore:
+    """A frozen wing/store aeroelastic system: the model, the time-march settings and a sweep.
+
+    Build one with :meth:`preset` or :meth:`from_case`, change it with :meth:`replace`.
+
+    Parameters
+    ----------
+    study
+        The :class:`~wingstore.config.Study` it describes (what a case file holds): the
+        model configuration, the integrator of the time march and the sweep settings.
+    case_text
+        The case file's own text when the system came from one (kept as provenance).
+    """
+
+    study: Study = field(default_factory=Study)
+    case_text: str | None = field(default=None, compare=False, repr=False)
+
+    # ---- construction -------------------------------------------------------------------------
+
+    @classmethod
+    def preset(cls, name: str = "paper", *, store_span=_UNSET, gap_ratio=_UNSET, **tables) -> "WingStore":
+        """The named model ``name`` with the store at ``store_span`` (y_s/c; ``None``: no store).
+
+        Parameters
+        ----------
+        name
+            ``"paper"`` (the default), ``"converged"`` or ``"large-deflection"``.
+        store_span, gap_ratio
+            Store location y_s/c and freeplay gap ratio d = δ/h.
+        **tables
+            Case-file tables as dictionaries, e.g. ``plate={"thickness": 1.2e-3}``
+            (see :meth:`replace`).
+        """
+        if name not in MODELS:
+            raise ConfigError(f"model: unknown model {name!r} (known: {', '.join(MODELS)})")
+        base = cls(study=Study(model=ModelConfig.preset(name)))
+        return base.replace(store_span=store_span, gap_ratio=gap_ratio, **tables)
+
+    @classmethod
+    def from_case(cls, path, model: str | None = None) -> "WingStore":
+        """The system of a case file (TOML); ``model`` replaces the file's ``model`` key.
+
+        Errors name the file, the line and the key (:class:`~wingstore.casefile.CaseFileError`).
+        """
+        from .casefile import read_study
+
+        study, text = read_study(path, model)
+        return cls(study=study, case_text=text)
+
+    def replace(self, *, store_span=_UNSET, gap_ratio=_UNSET, **tables) -> "WingStore":
+        """A copy with the store moved, the gap changed or any case-file keys set.
+
+        Parameters
+        ----------
+        store_span
+            y_s/c of the store's fore attachment; ``None`` removes the store.
+        gap_ratio
+            Freeplay gap d = δ/h of the store's aft attachment.
+        **tables
+            ``table={key: value}`` for the case-file tables ``planform``, ``plate``, ``store``,
+            ``freeplay``, ``lattice``, ``rom``, ``air``, ``damping``, ``integrator`` and ``sweep``;
+            validated exactly like a case file's keys.
+        """
+        from .casefile import with_overrides
+
+        unknown = sorted(set(tables) - set(TABLES))
+        if unknown:
+            raise ConfigError(f"{unknown[0]}: unknown table (known: {', '.join(TABLES)})")
+        overrides = {t: dict(v) for t, v in tables.items() if v}
+        for t, v in tables.items():
+            if not isinstance(v, dict):
+                raise ConfigError(f"{t}: expected a dictionary of keys (e.g. {t}={{...}})")
+        if gap_ratio is not _UNSET:
+            overrides.setdefault("freeplay", {})["gap_ratio"] = gap_ratio
+        study = with_overrides(self.study, overrides) if overrides else self.study
+        if store_span is not _UNSET:
+            if store_span is not None and (isinstance(store_span, bool) or not isinstance(store_span, (int, float))):
+                raise ConfigError(f"store_span: expected a number or None (got {store_span!r})")
+            study = dataclasses.replace(study, model=study.model.with_store_span(
+                None if store_span is None else float(store_span)))
+        return dataclasses.replace(self, study=study)
+
+    # ---- what it is ---------------------------------------------------------------------------
+
+    @property
+    def config(self) -> ModelConfig:
+        """The model configuration (:class:`~wingstore.config.ModelConfig`)."""
+        return self.study.model
+
+    @property
+    def integrator(self) -> Integrator:
+        """The settings of the nonlinear time march."""
+        return self.study.integrator
+
+    @property
+    def sweep_settings(self) -> Sweep:
+        """The sweep of :meth:`sweep` (the case file's ``[sweep]``)."""
+        return self.study.sweep
+
+    @property
+    def name(self) -> str:
+        """The named model (``paper``, ``converged``, ``large-deflection``) or ``custom``."""
+        return self.config.model_name
+
+    @property
+    def store_span(self) -> float | None:
+        """y_s/c of the store (``None``: no store)."""
+        return self.config.store.span_fraction if self.config.store is not None else None
+
+    @property
+    def gap_ratio(self) -> float:
+        """The freeplay gap ratio d = δ/h of a single run."""
+        return self.config.freeplay.gap_ratio
+
+    @cached_property
+    def model(self):
+        """The built :class:`~wingstore.model.AeroelasticModel` (memoised and disk-cached)."""
+        from .model import build_model
+
+        return build_model(self.config)
+
+    def __repr__(self) -> str:
+        span = "no store" if self.store_span is None else f"store at y_s/c = {self.store_span:g}"
+        return f"WingStore({self.name!r}, {span}, gap d = {self.gap_ratio:g})"
+
+    def to_case(self) -> str:
+        """The case file (TOML text) of this system, every key in full."""
+        from .casefile import dumps_study
+
+        return dumps_study(self.study)
+
+    # ---- studies ------------------------------------------------------------------------------
+
+    def modes(self):
+        """Natural frequencies of the plate alone and of the wing with its store (paper Fig. 3).
+
+        Returns
+        -------
+        wingstore.results.Modes
+        """
+        from .results import Modes
+
+        return Modes(system=self, model=self.model)
+
+    def flutter(self, speed_range: tuple[float, float] = (2.0, 60.0), *, full_lattice: bool = False):
+        """Linear flutter speed and frequency (the lowest crossing in ``speed_range`` [m/s]).
+
+        Returns
+        -------
+        wingstore.results.Flutter
+            ``speed_m_s`` and ``frequency_hz`` (``None`` where no flutter was found), the
+            critical root's make-up; ``plot()`` draws the V-g diagram.
+        """
+        from .analysis.flutter import flutter_speed
+        from .results import Flutter
+
+        lo, hi = _speed_range(speed_range)
+        return Flutter(system=self, result=flutter_speed(self.model, (lo, hi), full_lattice=full_lattice),
+                       full_lattice=full_lattice)
+
+    def flutter_boundary(self, store_spans, speed_range: tuple[float, float] = (2.0, 60.0), *,
+                         full_lattice: bool = False):
+        """Flutter speed and frequency against the store location (paper Fig. 4).
+
+        Parameters
+        ----------
+        store_spans
+            y_s/c values (``None`` for the wing alone).
+
+        Returns
+        -------
+        wingstore.results.FlutterBoundary
+        """
+        from .results import FlutterBoundary
+
+        spans = _as_list(store_spans)
+        results = tuple(self.replace(store_span=s).flutter(speed_range, full_lattice=full_lattice) for s in spans)
+        return FlutterBoundary(system=self, results=results)
+
+    def cases(self, *, speed=None, speed_ratio=None, gap_ratio=None, ic=1, beta0_deg=None) -> list[Case]:
+        """The broadcast cases of :meth:`simulate` (every combination of the given values).
+
+        ``speed_ratio`` is U/Uf with Uf the linear flutter speed of this system.
+        """
+        from . import paper
+
+        if (speed is None) == (speed_ratio is None):
+            raise ConfigError("speed: give exactly one of speed and speed_ratio")
+        if speed is None:
+            uf = self.flutter().speed_m_s
+            if uf is None:
+                raise ConfigError("speed_ratio: no linear flutter speed found; give speed instead")
+            ratios = _as_list(speed_ratio)
+            for r in ratios:
+                if isinstance(r, bool) or not isinstance(r, (int, float, np.floating)) or not 0 < r <= 10:
+                    raise ConfigError(f"speed_ratio: must be a number in (0, 10] (got {r!r})")
+            speeds = [float(r) * uf for r in ratios]
+        else:
+            speeds = _as_list(speed)
+        gaps = _as_list(self.gap_ratio if gap_ratio is None else gap_ratio)
+        if beta0_deg is not None:
+            ics = [InitialCondition(beta_deg=b, name=f"beta0={b:g}") if not isinstance(b, InitialCondition) else b
+                   for b in _as_list(beta0_deg)]
+        else:
+            ics = [i if isinstance(i, InitialCondition) else paper.initial_condition(i) for i in _as_list(ic)]
+        return [Case(store_span=self.store_span, speed=u, gap_ratio=d, ic=i)
+                for u, d, i in itertools.product(speeds, gaps, ics)]
+
+    def simulate(self, *, speed=None, speed_ratio=None, gap_ratio=None, ic=1, beta0_deg=None,
+                 duration: float | None = None, transient: float | None = None, lyapunov: bool = False,
+                 progress=None):
+        """March every combination of the given speeds, gaps and initial conditions at once.
+
+        Parameters
+        ----------
+        speed, speed_ratio
+            Airspeeds U [m/s], or U/Uf (Uf: this system's linear flutter speed); exactly one.
+        gap_ratio
+            Freeplay gaps d = δ/h (default this system's).
+        ic
+            The paper's initial conditions 1, 2, 3 (or :class:`~wingstore.config.InitialCondition`).
+        beta0_deg
+            Initial store pitch angles [deg] instead of ``ic``.
+        duration, transient
+            Record length [s] and the discarded fraction before the metrics (default the
+            ``[sweep]`` settings: 10 s and 0.5).
+        lyapunov
+            Also estimate the largest Lyapunov exponent of every case.
+        progress
+            Optional callable taking the completed fraction.
+
+        Returns
+        -------
+        wingstore.results.Runs
+        """
+        from .analysis.lco import lco_metrics
+        from .analysis.simulate import simulate as march
+        from .results import Runs
+
+        sw = self.sweep_settings
+        duration = sw.duration if duration is None else duration
+        transient = sw.transient if transient is None else transient
+        study = self.study
+        if duration != sw.duration or transient != sw.transient:
+            from .casefile import with_overrides
+
+            study = with_overrides(study, {"sweep": {"duration": duration, "transient": transient}})
+        cases = self.cases(speed=speed, speed_ratio=speed_ratio, gap_ratio=gap_ratio, ic=ic, beta0_deg=beta0_deg)
+        hist = march(cases, config=self.config, integrator=self.integrator, duration=study.sweep.duration,
+                     lyapunov=lyapunov, progress=progress)
+        met = lco_metrics(hist, transient=study.sweep.transient)
+        uf = self.flutter().speed_m_s if self.store_span is not None or self.config.store is None else None
+        return Runs(system=dataclasses.replace(self, study=study), histories=hist, metrics_=met, flutter_speed=uf)
+
+    def branches(self, *, gap_ratio=None, speed_range: tuple[float, float] = (18.0, 34.0), harmonics: int = 15,
+                 stability: bool = True, stability_every: int = 1):
+        """LCO branches in the flight speed with their Floquet stability, folds and bifurcations.
+
+        Returns
+        -------
+        wingstore.results.Branches
+        """
+        from .analysis.branches import lco_branches
+        from .results import Branches
+
+        lo, hi = _speed_range(speed_range)
+        gap = self.gap_ratio if gap_ratio is None else gap_ratio
+        system = self.replace(gap_ratio=gap)
+        ds = lco_branches(system.model, system.gap_ratio, (lo, hi), harmonics,
+                          plate_nonlinearity=self.integrator.plate_nonlinearity, stability=stability,
+                          stability_every=max(int(stability_every), 1))
+        ds.attrs["model"] = self.name
+        return Branches(system=system, dataset=ds)
+
+    def basins(self, *, speed: float, gap_ratio=None, grid: int = 32, beta0_deg=(-2.0, 2.0),
+               tip0_over_h=(-5.0, 5.0), duration: float | None = None, progress=None):
+        """Basins of attraction over initial store pitch x initial tip displacement at one speed.
+
+        Returns
+        -------
+        wingstore.results.Basins
+        """
+        from .analysis.basins import basin_map
+        from .results import Basins
+
+        gap = self.gap_ratio if gap_ratio is None else gap_ratio
+        system = self.replace(gap_ratio=gap)
+        if self.store_span is None:
+            raise ConfigError("store_span: basins need a store")
+        ds = basin_map(system.config, store_span=self.store_span, speed=speed, gap_ratio=system.gap_ratio,
+                       beta0_deg=beta0_deg, tip0_over_h=tip0_over_h, grid=grid,
+                       duration=self.sweep_settings.duration if duration is None else duration,
+                       transient=self.sweep_settings.transient, progress=progress)
+        return Basins(system=system, dataset=ds)
+
+    def sweep(self, out_dir, *, workers: int = 0, scheduler: str | None = None, replace: bool = False,
+              progress: bool = False, **sweep_keys):
+        """Run the ``[sweep]`` of this system in restartable batches into ``out_dir``.
+
+        ``sweep_keys`` set keys of the sweep first (``store_spans``, ``gap_ratios``, ``speed_ratios``, ...).
+        The batches run on ``workers`` local processes (0: in this process) or a Dask ``scheduler``; in a
+        script that spawns workers, call it under ``if __name__ == "__main__":``.
+
+        Returns
+        -------
+        wingstore.results.SweepTable
+        """
+        from .results import SweepTable
+        from .sweep import run_sweep
+
+        system = self.replace(sweep=sweep_keys) if sweep_keys else self
+        table = run_sweep(system.study, out_dir, workers=workers, scheduler=scheduler, case_file=system.case_text,
+                          replace=replace, progress=bool(progress))
+        return SweepTable(system=system, dataset=table)
+
+
+def _speed_range(speed_range) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in speed_range)
+    except (TypeError, ValueError):
+        raise ConfigError(f"speed_range: expected two numbers (U_min, U_max) in m/s (got {speed_range!r})") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+        raise ConfigError(f"speed_range: need finite 0 < U_min < U_max (got {lo:g}, {hi:g})")
+    return lo, hi
