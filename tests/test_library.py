@@ -42,12 +42,12 @@ def test_flutter_and_simulate_equal_the_cli(wing):
     # the same model bits (the model cache) and the same search: equal to round-off
     assert f.speed_m_s == pytest.approx(ref["flutter_speed_m_s"], rel=1e-9)
     assert f.frequency_hz == pytest.approx(ref["flutter_frequency_hz"], rel=1e-9)
-    runs = wing.simulate(speed_ratio=[1.1, 1.22], gap_ratio=[0.0, 0.5], ic=1, duration=1.0)
+    runs = wing.simulate(speed_ratio=[1.1, 1.22], gap_ratio=[0.0, 0.5], ic=1, duration=2.0)
     assert len(runs) == 4
     table = runs.metrics()
     row = table[(table.gap_ratio == 0.5) & (np.isclose(table.speed_ratio, 1.22))].iloc[0]
     ref = cli("simulate", "--store-span", "0.68", "--gap", "0.5", "--speed-ratio", "1.22", "--ic", "1",
-              "--duration", "1.0", "--json")
+              "--duration", "2.0", "--json")
     assert row["status"] == ref["status"]
     for key in ("w_tip_rms_over_h", "beta_rms_deg", "accel_rms_m_s2"):
         # one batch of four lanes against a batch of one: the engine's lanes are independent, so only the
@@ -133,11 +133,12 @@ def test_public_names_have_docstrings():
             missing.append(name)
         if isinstance(obj, type):
             for attr, member in vars(obj).items():
-                if attr.startswith("_") or not callable(getattr(member, "__func__", member)) and \
-                        not isinstance(member, property):
+                if attr.startswith("_"):
                     continue
-                if not (getattr(member, "__doc__", None) or "").strip():
-                    missing.append(f"{name}.{attr}")
+                func = getattr(member, "__func__", member)
+                if isinstance(member, property) or callable(func):
+                    if not (getattr(func, "__doc__", None) or "").strip():
+                        missing.append(f"{name}.{attr}")
     assert missing == []
 
 

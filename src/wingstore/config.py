@@ -426,11 +426,11 @@ class Integrator:
     corrections: int = 2  #: fixed-point corrections of the midpoint force per step
     newton_tol: float = 1e-6  #: relative change of the force that counts as converged (else Newton)
     newton_iterations: int = 20  #: most Newton iterations per step
-    newton_residual: float = 1e-12  #: Newton stops when max |f − f_NL(f)| <= this x max(|f_NL|, k_s h)
+    newton_residual: float = 1e-12  #: Newton stops when ``max |f − f_NL(f)| <= this * max(|f_NL|, k_s h)``
     cubic_tol: float = 1e-4  #: relative energy share below which a component of the plate's law is dropped
     record_every: int = 1  #: keep every k-th step
-    max_tip_over_h: float = 100.0  #: divergence bound on |w_tip|/h
-    max_beta_deg: float = 45.0  #: divergence bound on |β| [deg]
+    max_tip_over_h: float = 100.0  #: divergence bound on ``|w_tip|/h``
+    max_beta_deg: float = 45.0  #: divergence bound on ``|β|`` [deg]
 
     def __post_init__(self) -> None:
         _numbers_finite(self)
