@@ -93,8 +93,10 @@ def test_flutter_result_plots_vg_and_boundary(wing):
 def test_modes_result_matches_cli(wing):
     m = wing.modes().to_dict()
     ref = cli("modes", "--store-span", "0.68", "--json")
-    np.testing.assert_allclose(m["plate_frequencies_hz"], ref["plate_frequencies_hz"], rtol=1e-12)
-    np.testing.assert_allclose(m["wing_store_frequencies_hz"], ref["wing_store_frequencies_hz"], rtol=1e-12)
+    # equal to round-off: a process that rebuilds the wing instead of loading it from the model cache gets modes
+    # that differ by ~1e-11 (the eigensolver's start vector)
+    np.testing.assert_allclose(m["plate_frequencies_hz"], ref["plate_frequencies_hz"], rtol=1e-9)
+    np.testing.assert_allclose(m["wing_store_frequencies_hz"], ref["wing_store_frequencies_hz"], rtol=1e-9)
 
 
 @pytest.mark.parametrize("call,name", [

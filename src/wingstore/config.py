@@ -498,6 +498,7 @@ class Sweep:
 
     @property
     def n_cases(self) -> int:
+        """Number of cases: spans x gaps x speeds x initial conditions."""
         speeds = len(self.speeds) if self.speeds else len(self.speed_ratios)
         return (len(self.store_spans) * len(self.gap_ratios) * speeds
                 * (len(self.initial_conditions) + len(self.beta0_deg)))
