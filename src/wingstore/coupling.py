@@ -43,39 +43,48 @@ class StateLayout:
 
     @property
     def n_dof(self) -> int:
+        """Structural degrees of freedom: plate modes and, with a store, its pitch."""
         return self.n_modes + int(self.has_store)
 
     @property
     def size(self) -> int:
+        """Length of the state vector: aerodynamic states, velocities, displacements."""
         return self.n_aero + 2 * self.n_dof
 
     @property
     def aero(self) -> slice:
+        """Slice of the aerodynamic states."""
         return slice(0, self.n_aero)
 
     @property
     def velocity(self) -> slice:
+        """Slice of the structural velocities (modal rates, then the store's pitch rate)."""
         return slice(self.n_aero, self.n_aero + self.n_dof)
 
     @property
     def displacement(self) -> slice:
+        """Slice of the structural displacements (modal amplitudes, then the store's pitch)."""
         return slice(self.n_aero + self.n_dof, self.size)
 
     @property
     def q(self) -> slice:
+        """Slice of the plate's modal amplitudes."""
         s = self.n_aero + self.n_dof
         return slice(s, s + self.n_modes)
 
     @property
     def q_dot(self) -> slice:
+        """Slice of the plate's modal rates."""
         return slice(self.n_aero, self.n_aero + self.n_modes)
 
     @property
     def beta(self) -> int | None:
+        """Index of the store pitch β (``None`` without a store)."""
         return self.size - 1 if self.has_store else None
 
     @property
     def beta_dot(self) -> int | None:
+        """Index of the store pitch rate (``None`` without a store)."""
         return self.n_aero + self.n_dof - 1 if self.has_store else None
 
 
@@ -125,6 +134,7 @@ class DiscreteSystem:
     S: np.ndarray
 
     def eigenvalues(self) -> np.ndarray:
+        """Eigenvalues z of the one-step map Φ."""
         return np.linalg.eigvals(self.Phi)
 
     @cached_property

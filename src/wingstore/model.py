@@ -52,6 +52,7 @@ class WingModel:
 
     @property
     def n_modes(self) -> int:
+        """Number of retained transverse plate modes."""
         return self.modes.n_modes
 
 
@@ -171,10 +172,12 @@ class AeroelasticModel:
 
     @property
     def has_store(self) -> bool:
+        """Whether the wing carries a store."""
         return self.structure.has_store
 
     @property
     def n_dof(self) -> int:
+        """Structural degrees of freedom (plate modes and the store's pitch)."""
         return self.structure.n_dof
 
     @property

@@ -41,6 +41,7 @@ class FreeplayLaw:
 
     @property
     def literal(self) -> bool:
+        """Whether the law is the paper's literal eq 20 (spring switched) rather than the continuous one."""
         return self.law == "literal"
 
     def force(self, x: np.ndarray, gap: np.ndarray | float) -> np.ndarray:
@@ -88,6 +89,7 @@ class PlateNonlinearity:
 
     @property
     def n_modes(self) -> int:
+        """Number of plate modes the law acts on."""
         return self.law.N
 
     def _rows(self, q):
@@ -178,10 +180,12 @@ class NonlinearForces:
 
     @cached_property
     def law(self) -> PlateLaw:
+        """The compiled plate law (an empty one without the plate's nonlinearity)."""
         return self.plate.law if self.plate is not None else plate_law(self.n_modes)
 
     @property
     def stiffness(self) -> float:
+        """Stiffness of the freeplay spring [N/m] (0 without a store)."""
         return float(self.freeplay.stiffness) if self.freeplay is not None else 0.0
 
     def _rows(self, xi, gap, spring_vector, velocity, acceleration):

@@ -269,6 +269,7 @@ def history_cases(uf: dict):
 
 
 def histories_study(cfg: ModelConfig, uf: dict, duration: float, progress: bool = False, lyapunov: bool = False):
+    """The single runs of the paper's history figures (Figs. 6-7, 11-16) and their metrics."""
     from .analysis.lco import lco_metrics
     from .analysis.simulate import simulate
 

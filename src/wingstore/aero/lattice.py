@@ -71,18 +71,22 @@ class LatticeGeometry:
 
     @property
     def n_wing(self) -> int:
+        """Number of bound (wing) vortices."""
         return self.strip.size
 
     @property
     def n_strips(self) -> int:
+        """Number of chordwise strips of the lattice."""
         return self.strip_y.shape[0]
 
     @property
     def n_wake(self) -> int:
+        """Number of wake vortices (strips x wake rows)."""
         return self.n_strips * self.wake_rows
 
     @property
     def n_vortices(self) -> int:
+        """Wing and wake vortices together: the size of the lattice's state."""
         return self.n_wing + self.n_wake
 
     @property
@@ -97,6 +101,7 @@ class LatticeGeometry:
         return sy[:, 1] - sy[:, 0]
 
     def wake_index(self, strip: int, row: int) -> int:
+        """Index in the vortex vector of wake element ``row`` of ``strip``."""
         return self.n_wing + strip * self.wake_rows + row
 
     def all_vortices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -110,14 +115,17 @@ class LatticeGeometry:
 
     @property
     def points_vortex(self) -> np.ndarray:
+        """(2, n_wing) x, y of the bound vortices [m]."""
         return np.vstack([self.x_vortex, self.y_mid])
 
     @property
     def points_colloc(self) -> np.ndarray:
+        """(2, n_wing) x, y of the collocation points [m]."""
         return np.vstack([self.x_colloc, self.y_mid])
 
     @property
     def points_centre(self) -> np.ndarray:
+        """(2, n_wing) x, y of the element centres [m]."""
         return np.vstack([self.x_centre, self.y_mid])
 
 
@@ -262,6 +270,7 @@ class VortexLattice:
 
     @property
     def n(self) -> int:
+        """Number of vortices (the size of A, B and E)."""
         return self.A.shape[0]
 
     @cached_property

@@ -61,6 +61,8 @@ __all__ = ["CORRECTIONS", "LatticeEigen", "lattice_eigen", "AeroStateSpace", "fu
 
 @dataclass(frozen=True, kw_only=True, eq=False)
 class LatticeEigen:
+    """Eigen-decomposition of the lattice's free-wake map: eigenvalues z, right and left eigenvectors."""
+
     z: np.ndarray  #: eigenvalues (n_v,)
     X: np.ndarray  #: right eigenvectors (n_v, n_v)
     YT: np.ndarray  #: left eigenvectors as rows, unnormalised (n_v, n_v)
@@ -94,6 +96,7 @@ class AeroStateSpace:
 
     @property
     def n_states(self) -> int:
+        """Number of aerodynamic states of this model (ROM modes, or every vortex)."""
         return self.Z.shape[0]
 
     def frequency_response(self, theta: np.ndarray, w_hat: np.ndarray) -> np.ndarray:

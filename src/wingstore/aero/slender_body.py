@@ -26,6 +26,8 @@ __all__ = ["BodyIntegrals", "body_integrals", "slender_body_matrices"]
 
 @dataclass(frozen=True, kw_only=True)
 class BodyIntegrals:
+    """The store's slender-body integrals (eqs 27-28) and where they came from."""
+
     I0: float  #: ∫S dx [m³]
     I1: float  #: ∫S(x - e1) dx [m⁴]
     I2: float  #: ∫S(x - e1)² dx [m⁵]

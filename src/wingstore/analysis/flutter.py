@@ -63,6 +63,7 @@ class FlutterResult:
     resolved: bool | None = None
 
     def to_dict(self) -> dict:
+        """Plain values (the keys of ``wingstore flutter --json``)."""
         return {
             "flutter_speed_m_s": self.speed,
             "flutter_frequency_hz": self.frequency_hz,
@@ -180,6 +181,7 @@ class VgData:
 
     @property
     def frequency_hz(self) -> np.ndarray:
+        """(speeds, roots) frequency of each tracked root [Hz]."""
         return np.abs(self.eigenvalues.imag) / (2 * np.pi)
 
     @property

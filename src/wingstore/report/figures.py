@@ -73,6 +73,7 @@ def _select(sw, **kw):
 
 
 def fig3_frequencies(fr):
+    """Fig. 3: wing/store natural frequencies against the store location."""
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for m in fr["mode"].values:
         ax.plot(fr["store_span"], fr["frequency"].sel(mode=m), "o-", ms=3, label=f"mode {m}")
@@ -84,6 +85,7 @@ def fig3_frequencies(fr):
 
 
 def fig4_flutter(fb, fbc=None):
+    """Fig. 4: flutter speed and frequency against the store location (overlay: the converged model)."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
     a1.plot(fb["store_span"], fb["flutter_speed"], "o-", ms=3, label="wing/store (paper method)")
     a2.plot(fb["store_span"], fb["flutter_frequency"], "o-", ms=3)
@@ -154,6 +156,7 @@ def fig_amplitude(ds, span, ic="IC1"):
 
 
 def fig17_transition(ds):
+    """Fig. 17: the transition speed Up/Uf against the gap, per store location, with the paper's values."""
     tr = ds["transition"]
     fig, ax = plt.subplots(figsize=(5.5, 4))
     for k, s in enumerate(tr["store_span"].values):
@@ -183,6 +186,7 @@ def fig_initial_conditions(sw, span, gap):
 
 
 def fig21_beta0(ds):
+    """Fig. 21: LCO amplitude against the initial store pitch β(0), one curve per gap."""
     def curves(b0, tag):
         return [(b0["beta0"].values, b0["w_tip_rms_over_h"].isel(gap_ratio=k).values,
                  b0["beta_rms_deg"].isel(gap_ratio=k).values, "o-", _colour(d), f"d = {d:g}{tag}")

@@ -94,6 +94,7 @@ def _figure(f: dict) -> str:
 
 
 def write_report(path, figures: list[dict], rows: list[dict], summary: dict) -> Path:
+    """Write ``report.html``: the comparison table, the figures with their captions and the run's facts."""
     from .. import __version__
 
     path = Path(path)

@@ -109,6 +109,7 @@ class QuadratureData:
 
     @property
     def nq(self) -> int:
+        """Number of quadrature points."""
         return self.dx.size
 
     def at_points(self, v: np.ndarray, kind: int) -> np.ndarray:

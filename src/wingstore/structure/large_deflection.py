@@ -335,6 +335,7 @@ class LargeDeflectionROM:
 
     @property
     def n_modes(self) -> int:
+        """Number of plate modes of the reduced model."""
         return self.omega.size
 
     # -- potential -------------------------------------------------------------------------------

@@ -41,10 +41,12 @@ INTORDER = 10
 
 
 def skfem_mesh(mesh: PlateMesh) -> MeshTri:
+    """The scikit-fem triangle mesh of a plate mesh."""
     return MeshTri(np.asarray(mesh.points, dtype=float), np.asarray(mesh.triangles))
 
 
 def argyris_basis(mesh: MeshTri, intorder: int = INTORDER) -> Basis:
+    """An Argyris (C1 quintic) basis on ``mesh`` with quadrature of order ``intorder``."""
     return Basis(mesh, ElementTriArgyris(), intorder=intorder)  # new element per Basis
 
 
@@ -140,10 +142,12 @@ class PlateModes:
 
     @property
     def frequencies_hz(self) -> np.ndarray:
+        """Natural frequencies [Hz]."""
         return self.omega / (2 * np.pi)
 
     @property
     def n_modes(self) -> int:
+        """Number of retained modes."""
         return self.omega.size
 
     def evaluate(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -45,10 +45,12 @@ class WingStoreStructure:
 
     @property
     def has_store(self) -> bool:
+        """Whether the structure includes a store."""
         return self.store is not None
 
     @property
     def n_dof(self) -> int:
+        """Structural degrees of freedom (plate modes and the store's pitch)."""
         return self.mass.shape[0]
 
     def linear_spring(self) -> np.ndarray:

@@ -54,6 +54,7 @@ class CubicPlateForce:
 
     @property
     def n_modes(self) -> int:
+        """Number of plate modes the condensed force acts on."""
         return self.factor.shape[1]
 
     def stress(self, q: np.ndarray) -> np.ndarray:
