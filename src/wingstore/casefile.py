@@ -14,6 +14,9 @@ gap_ratio`` is the gap of ``wingstore simulate``, and also of a sweep whose file
 does not set ``[sweep] gap_ratios``; ``[sweep] duration`` and ``transient`` are
 ``simulate``'s defaults too.
 
+``[uncertain]`` and ``[clearance]`` are read by ``wingstore clearance`` (``wingstore.clearance.spec``); the
+other commands accept and ignore them.
+
 Errors name the file, the line and the key: ``case.toml:7: plate.thickness: must be
 positive``.  Unknown tables or keys, values of the wrong type, non-finite numbers
 and files that are not UTF-8 are errors too (``tomllib`` itself reports syntax
@@ -60,6 +63,8 @@ _MODEL_TABLES = {
 }
 _TABLES = {**_MODEL_TABLES, "integrator": Integrator, "sweep": Sweep}
 _TOP_KEYS = ("model", "store")
+#: tables another module reads from the same file (``wingstore clearance``: ``wingstore.clearance.spec``)
+_EXTENSION_TABLES = ("uncertain", "clearance")
 
 
 class CaseFileError(ConfigError):
@@ -209,8 +214,9 @@ def _parse(data: dict, where) -> dict:
             if table == "store" and value is True:
                 data = {**data, "store": {}}
             continue
-        if table not in _TABLES:
-            raise CaseFileError(f"{where(table, None)}{table}: unknown table (known: {', '.join(_TABLES)}; "
+        if table not in _TABLES and table not in _EXTENSION_TABLES:
+            raise CaseFileError(f"{where(table, None)}{table}: unknown table (known: {', '.join(_TABLES)}, "
+                                f"{', '.join(_EXTENSION_TABLES)}; "
                                 f"top-level keys: {', '.join(_TOP_KEYS)})")
         if not isinstance(value, dict):
             raise CaseFileError(f"{where(table, None)}{table}: expected a table [{table}]")

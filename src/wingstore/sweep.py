@@ -53,7 +53,7 @@ from .config import ConfigError, InitialCondition, Study
 from .io.files import OutputError, atomic_write_text, check_writable, clean_debris
 from .io.results import provenance, table_dataset, write_dataset
 
-__all__ = ["expand_cases", "run_batch", "run_sweep", "combine_batches", "flutter_speeds", "SweepBusy",
+__all__ = ["expand_cases", "run_batch", "result_columns", "run_sweep", "combine_batches", "flutter_speeds", "SweepBusy",
            "SweepInterrupted", "study_digest", "CASE_COLUMNS", "RESULT_COLUMNS"]
 
 log = logging.getLogger(__name__)
@@ -150,6 +150,12 @@ def _run_batch(study: Study, rows: list[dict], progress=None) -> dict:
                     progress=progress)
     met = lco_metrics(hist, transient=study.sweep.transient)
     out = {k: np.array([r[k] for r in rows]) for k in ("case", *CASE_COLUMNS)}
+    return out | result_columns(hist, met)
+
+
+def result_columns(hist, met) -> dict:
+    """The :data:`RESULT_COLUMNS` of marched cases (``TimeHistories`` and their ``LCOMetrics``) as arrays."""
+    out = {}
     for k in RESULT_COLUMNS:
         if k == "status":
             out[k] = np.array(hist.status)
@@ -349,25 +355,31 @@ def _wait_all(futures: dict, finish, client, scheduler) -> None:
 
 
 def run_sweep(study: Study, out_dir, workers: int = 0, scheduler: str | None = None, case_file: str | None = None,
-              progress: bool = False, uf: dict | None = None, replace: bool = False):
+              progress: bool = False, uf: dict | None = None, replace: bool = False, rows: list[dict] | None = None,
+              batch=run_batch, digest: str | None = None):
     """Run (or finish) the sweep of ``study`` in ``out_dir``; returns the combined Dataset.
 
     ``workers=0`` runs in this process; ``workers > 0`` uses that many local
     processes; ``scheduler`` (a Dask address such as ``tcp://127.0.0.1:8786``) runs
     the batches on that cluster.  Finished batches already in ``out_dir`` are kept;
     ``replace=True`` discards another study's results there.
+
+    Another study of cases (``wingstore.clearance``) runs through the same machinery with its own ``rows``
+    (dicts of ``case`` and :data:`CASE_COLUMNS`, in batch order), ``batch`` (a picklable
+    ``batch(study, rows) -> dict`` of those columns and :data:`RESULT_COLUMNS`, as :func:`run_batch`) and
+    ``digest`` (of every input the rows' results depend on).
     """
     if workers < 0:
         raise ConfigError("workers: must be non-negative")
     out = check_writable(out_dir, what="out", directory=True)
     bdir = out / "batches"
     with _Lock(out):
-        digest = study_digest(study)
+        digest = digest or study_digest(study)
         _claim(out, study, digest, case_file, replace)
         bdir.mkdir(exist_ok=True)
         for d in (out, bdir):
             clean_debris(d)
-        rows = expand_cases(study, uf)
+        rows = expand_cases(study, uf) if rows is None else rows
         batches = _batches(study, rows, digest)
         todo = [(name, chunk) for name, chunk in batches
                 if not ((bdir / f"{name}.nc").exists() and _batch_ok(bdir / f"{name}.nc", chunk, digest))]
@@ -391,9 +403,9 @@ def run_sweep(study: Study, out_dir, workers: int = 0, scheduler: str | None = N
         try:
             if executor is None:
                 for name, chunk in todo:
-                    finish(name, run_batch(study, chunk))
+                    finish(name, batch(study, chunk))
             else:
-                futures = {executor.submit(run_batch, study, chunk): name for name, chunk in todo}
+                futures = {executor.submit(batch, study, chunk): name for name, chunk in todo}
                 _wait_all(futures, finish, client, scheduler)
             abandon = False
         except KeyboardInterrupt:

@@ -138,12 +138,13 @@ class _Group:
     index: list  # case indices
 
 
-def _groups(cases, config: ModelConfig, integrator: Integrator) -> list[_Group]:
+def _groups(cases, config: ModelConfig, integrator: Integrator, configs=None) -> list[_Group]:
     groups: dict = {}
     for i, c in enumerate(cases):
-        key = (c.store_span, float(c.speed))
+        cfg = config if configs is None else configs[i]
+        key = (c.store_span, float(c.speed), cfg)
         if key not in groups:
-            model = build_model(config.with_store_span(c.store_span))
+            model = build_model(cfg.with_store_span(c.store_span))
             u_min = min_resolved_speed(model)
             if c.speed < u_min:
                 dt = model.wing.lattice.geometry.dx / c.speed
@@ -155,9 +156,31 @@ def _groups(cases, config: ModelConfig, integrator: Integrator) -> list[_Group]:
             groups[key] = _Group(model, discrete_system(model, c.speed, linear_spring=False),
                                  forces_of(model, integrator.plate_nonlinearity, integrator.cubic_tol), [])
         groups[key].index.append(i)
-    # by speed (so a work unit's lanes need similar numbers of steps), then store span
+    # by speed (so a work unit's lanes need similar numbers of steps), then store span (stable: first seen first)
     return sorted(groups.values(), key=lambda g: (g.system.speed, g.model.config.store.span_fraction
                                                   if g.model.has_store else -1.0))
+
+
+def _check_configs(config: ModelConfig, configs, n: int) -> tuple | None:
+    """Per-case configurations may differ from ``config`` only where the engine keeps a value per group or per
+    case: the store's mass, inertia, spring and geometry, the air, the damping and the gap (not the wing, the
+    plate theory, the ROM or the freeplay law, which one march shares)."""
+    if configs is None:
+        return None
+    configs = tuple(configs)
+    if len(configs) != n:
+        raise ConfigError(f"configs: {len(configs)} configurations for {n} cases")
+    shared = ("planform", "plate", "lattice", "rom")
+    for k, c in enumerate(configs):
+        if not isinstance(c, ModelConfig):
+            raise ConfigError(f"configs: expected wingstore.config.ModelConfig, got {type(c).__name__}")
+        for t in shared:
+            if getattr(c, t) != getattr(config, t):
+                raise ConfigError(f"configs: case {k} has another [{t}] than config (one march shares the wing, "
+                                  "its plate law and its ROM)")
+        if c.freeplay.law != config.freeplay.law or (c.store is None) != (config.store is None):
+            raise ConfigError(f"configs: case {k} has another freeplay law or store presence than config")
+    return configs
 
 
 def _units(glist: list[_Group], lanes: int):
@@ -198,13 +221,17 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
     X0 = np.zeros((C, n))
     group_of = np.zeros(C, dtype=np.int64)
     for gi, g in enumerate(glist):
+        # a group whose store spring k differs from the march's k_s (per-case configurations): the freeplay law
+        # is homogeneous of degree one in (x, δ), so k a f(aᵀξ; δ) = k_s a' f(a'ᵀξ; δ') with a' = c a,
+        # δ' = c δ, c = √(k/k_s) — the same force, exactly, through the per-case spring vector and gap
+        c = math.sqrt(g.forces.stiffness / forces.stiffness) if forces.freeplay is not None else 1.0
         for ci in g.index:
             group_of[ci] = gi
             X0[ci] = _initial_state(g.model, g.system, cases[ci].ic)
-            gaps[ci] = cases[ci].gap_ratio * h
+            gaps[ci] = cases[ci].gap_ratio * h * c if c != 1.0 else cases[ci].gap_ratio * h
             steps[ci] = int(math.ceil(duration / g.system.dt - 1e-9))
             if g.forces.spring_vector is not None:
-                A[ci] = g.forces.spring_vector
+                A[ci] = g.forces.spring_vector * c if c != 1.0 else g.forces.spring_vector
     n_rec = int(steps.max()) // integrator.record_every + 1
     need = len(engine.CHANNELS) * 4 * C * n_rec + 8 * C * n * 4
     if need > _memory_limit():
@@ -252,7 +279,8 @@ def _validate(cases, duration: float) -> tuple:
 
 
 def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator | None = None,
-             duration: float = 10.0, progress=None, stop=None, lyapunov: bool = False) -> TimeHistories:
+             duration: float = 10.0, progress=None, stop=None, lyapunov: bool = False,
+             configs=None) -> TimeHistories:
     """March a batch of cases at once.
 
     Parameters
@@ -271,25 +299,31 @@ def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator
         Optional ``threading.Event``: set it to end the march early (the records end where it stopped).
     lyapunov
         Also estimate each case's largest Lyapunov exponent (``wingstore.analysis.lyapunov``).
+    configs
+        Optional per-case :class:`~wingstore.config.ModelConfig` (one per case; default ``config`` for all):
+        cases with different configurations go in different groups of the one march.  They may differ from
+        ``config`` in ``[store]`` (mass, inertia, spring, geometry), ``[air]``, ``[damping]`` and the gap only.
     """
+    cases = _validate(cases, duration)
+    config = config or ModelConfig()
     with one_blas_thread():
-        return _simulate(_validate(cases, duration), config or ModelConfig(), integrator or Integrator(), duration,
-                         progress, stop, lyapunov)
+        return _simulate(cases, config, integrator or Integrator(), duration, progress, stop, lyapunov,
+                         _check_configs(config, configs, len(cases)))
 
 
-def _simulate(cases, config, integrator, duration, progress, stop, lyapunov) -> TimeHistories:
+def _simulate(cases, config, integrator, duration, progress, stop, lyapunov, configs=None) -> TimeHistories:
     lam = err = None
     if lyapunov:  # each case marched with a twin (cases C..2C-1), the step solved tightly
         from .lyapunov import lyapunov_integrator, march_with_lyapunov
 
         integrator = lyapunov_integrator(integrator)
-        glist = _groups(cases, config, integrator)
+        glist = _groups(cases, config, integrator, configs)
         for g in glist:
             g.index += [ci + len(cases) for ci in g.index]
         p, s, group_of = _problem(cases + cases, glist, integrator, duration, config)
         s, lam, err = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
     else:
-        glist = _groups(cases, config, integrator)
+        glist = _groups(cases, config, integrator, configs)
         p, s, group_of = _problem(cases, glist, integrator, duration, config)
         engine.march(p, s, progress=progress, stop=stop)
     if progress is not None:

@@ -17,6 +17,7 @@ freeplay force replaces in the nonlinear model (``wingstore.nonlinear``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy.linalg as sla
@@ -63,6 +64,17 @@ class WingStoreStructure:
         return np.sqrt(np.maximum(lam, 0)) / (2 * np.pi), vec
 
 
+@lru_cache(maxsize=256)
+def _attachment_modes(modes: PlateModes, pts: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """ψ(p1), ψ(p2) (memoised on the modes object and the points: a study of many store masses, inertias or
+    springs at one location evaluates the modes there once)."""
+    psi = modes.evaluate(np.array(pts))[0]  # (2, N)
+    p1, p2 = psi[0].copy(), psi[1].copy()
+    for a in (p1, p2):
+        a.setflags(write=False)
+    return p1, p2
+
+
 def wing_store_structure(modes: PlateModes, planform: Planform, store: Store | None) -> WingStoreStructure:
     """Assemble eqs 18–19 for the store at ``store.span_fraction`` (or none)."""
     n = modes.n_modes
@@ -72,9 +84,7 @@ def wing_store_structure(modes: PlateModes, planform: Planform, store: Store | N
         return WingStoreStructure(
             mass=M, stiffness=K_plate, psi_p1=None, psi_p2=None, spring_vector=None, store=None, n_modes=n
         )
-    pts = store_points(planform, store)
-    psi = modes.evaluate(pts)[0]  # (2, N)
-    p1, p2 = psi[0], psi[1]
+    p1, p2 = _attachment_modes(modes, tuple(map(tuple, store_points(planform, store))))
     M = np.zeros((n + 1, n + 1))
     M[:n, :n] = np.eye(n) + store.mass_store * np.outer(p1, p1) + store.mass_aft * np.outer(p2, p2)
     M[n, n] = store.pitch_inertia
