@@ -475,6 +475,52 @@ def reproduce(out_dir, quick, workers, quiet):
                f"{summary['timings']['total_s']:.0f} s)")
 
 
+@cli.command()
+@click.argument("case_file", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True,
+              help="Output directory: batches/ as they finish (rerun to resume), clearance.nc, summary.json, "
+                   "figures/, clearance.html.")
+@click.option("--samples", type=click.IntRange(min=1), default=None, help="Sample count (default [clearance] samples).")
+@click.option("--workers", type=click.IntRange(min=0), default=None,
+              help="Local worker processes (default: the number of cores; 0 runs in this process).")
+@click.option("--scheduler", default=None, help="Address of a running Dask scheduler (e.g. tcp://10.0.0.1:8786).")
+@click.option("--sobol", is_flag=True, help="Also first-order and total Sobol indices of the amplitude (Saltelli).")
+@click.option("--replace", is_flag=True, help="Discard the results of a different study already in --out.")
+@model_option
+@json_option
+@quiet_option
+def clearance(case_file, out_dir, samples, workers, scheduler, sobol, replace, model, as_json, quiet):
+    """Freeplay clearance of CASE_FILE's [uncertain] inputs over its [clearance] speeds: probabilities of an LCO
+    and of exceeding each limit, amplitude quantiles, allowable gap, Sobol indices (restartable)."""
+    from .clearance import read_clearance, run_clearance
+
+    if out_dir == "":
+        raise ConfigError("out: empty path")
+    if scheduler is not None and scheduler.strip() == "":
+        raise ConfigError("scheduler: empty address")
+    cs, text = read_clearance(case_file, model, samples)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    res = run_clearance(cs, out_dir, workers=workers, scheduler=scheduler, case_file=text, progress=not quiet,
+                        replace=replace, sobol=sobol)
+    if as_json:
+        _dump(dict(res))
+        return
+    if res["deterministic"]:
+        click.echo("[uncertain] is empty: the deterministic case")
+    click.echo(f"{res['n_samples']} samples x {len(res['speeds_m_s'])} speeds ({res['model']} model, "
+               f"{res['n_runs']} runs) -> {os.path.join(out_dir, 'clearance.html')} in {res['seconds']:.1f} s; "
+               f"{res['n_diverged']} sample(s) failed somewhere")
+    for k, u in enumerate(res["speeds_m_s"]):
+        parts = [f"P(LCO) {res['p_lco'][k]:.3g}"]
+        parts += [f"P({n}) {lim['probability'][k]:.3g} [{lim['ci_low'][k]:.3g}, {lim['ci_high'][k]:.3g}]"
+                  for n, lim in res["limits"].items()]
+        ag = res.get("allowable_gap_ratio")
+        if ag and ag["value"][k] is not None:
+            parts.append(f"allowable d {ag['value'][k]:.3g}")
+        click.echo(f"U = {u:g} m/s: " + ", ".join(parts))
+
+
 def _fail(message: str, code: int = 2) -> None:
     click.echo(f"error: {message}", err=True)
     sys.exit(code)

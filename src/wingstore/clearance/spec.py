@@ -155,6 +155,15 @@ class Distribution:
         d = self.frozen()
         return float((d.cdf(lo) if math.isfinite(lo) else 0.0) + (d.sf(hi) if math.isfinite(hi) else 0.0))
 
+    def attained_support(self) -> tuple[float, float] | None:
+        """The ends of a bounded support, which the distribution attains (uniform, triang, truncnorm, a point
+        mass); None for normal and lognorm (unbounded, or open at zero)."""
+        if self.point is not None:
+            return self.point, self.point
+        if self.name in ("uniform", "triang", "truncnorm"):
+            return self.p["low"], self.p["high"]
+        return None
+
     def support(self) -> tuple[float, float]:
         if self.point is not None:
             return self.point, self.point
@@ -385,13 +394,15 @@ def loads_clearance(text: str, name: str = "<case>", model: str | None = None,
         if key in PARAMETERS:
             lo, lo_closed, hi, hi_closed, units, _ = PARAMETERS[key]
             p_out = dist.outside(lo, hi)
-            pt = dist.point
-            edge = pt is not None and ((pt == lo and not lo_closed) or (pt == hi and not hi_closed))
+            ends = dist.attained_support()  # a bounded support includes its ends: they must be valid values
+            edge = ends is not None and ((ends[0] == lo and not lo_closed) or (ends[1] == hi and not hi_closed))
             if p_out > OUTSIDE_TOLERANCE or edge:
                 rng = f"{'[' if lo_closed else '('}{lo:g}, {hi:g}{']' if hi_closed else ')'}"
-                raise CaseFileError(f"{where}uncertain.{key}: the {dist.name} distribution puts probability "
-                                    f"{p_out:.3g} outside the valid range {rng} {units} (at most "
-                                    f"{OUTSIDE_TOLERANCE:g}); bound it (e.g. truncnorm, uniform)")
+                why = (f"puts probability {p_out:.3g} outside" if p_out > OUTSIDE_TOLERANCE else
+                       f"has support [{ends[0]:g}, {ends[1]:g}], reaching outside")
+                raise CaseFileError(f"{where}uncertain.{key}: the {dist.name} distribution {why} the valid range "
+                                    f"{rng} {units} (at most {OUTSIDE_TOLERANCE:g} outside); bound it (e.g. "
+                                    "truncnorm, uniform)")
         unc.append((key, dist))
     if any(k.startswith("initial.") for k, _ in unc) and clr.ic_per_unit_gap:
         pass  # the sampled initial disturbance is then per unit gap too
