@@ -1,12 +1,14 @@
 """Clearance budget: N samples x 10 s records at one speed on local processes, extrapolated to the budgets.
 
-    python benchmarks/clearance.py --samples 256 --workers 2 [--json]
+    python benchmarks/clearance.py --samples 128 [--workers 0] [--json]
 
-Two studies at U = 26 m/s, y_s/c = 0.68, the paper's model with its plate nonlinearity on (so nothing is
-homogeneous and every sample is its own run): ``gap`` — the gap uniform on [0, 2] and beta(0) uniform on
-[0.2, 1] deg (the cases share one linear system); ``store`` — the same with the store spring and mass uncertain
-as well (every sample its own linear system).  Prints the wall time, the runs per second and the time that
-rate gives for 10,000 samples at one speed and for 10 speeds x 4,096 samples.
+Studies at y_s/c = 0.68, the paper's model with its plate nonlinearity on (so nothing is homogeneous and every
+sample is its own run), 10 s records: ``gap`` — the gap uniform on [0, 2] and beta(0) uniform on [0.2, 1] deg
+(the cases share one linear system), at 22 m/s (below flutter) and 26 m/s (above); ``store`` — the same at
+26 m/s with the store spring and mass uncertain as well (every sample its own linear system).  Prints the wall
+time, the CPU time of the process (all its threads: with ``--workers 0`` the march uses the cores through numba
+threads), the core-seconds per run, and what that gives for 10,000 samples at one speed and for 10 speeds x
+4,096 samples on 2 cores — the figure to read on a shared machine, where the wall time carries the others' load.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ span_fraction = 0.68
 "initial.beta0_deg" = {{ dist = "uniform", low = 0.2, high = 1.0 }}
 {extra}
 [clearance]
-speeds = [26.0]
+speeds = [{speed}]
 limits = {{ w_tip_rms_over_h = 1.0, beta_rms_deg = 2.0 }}
 samples = {n}
 sampler = "random"
@@ -42,37 +44,41 @@ def main() -> None:
     from wingstore.clearance import loads_clearance, run_clearance
 
     ap = argparse.ArgumentParser()
-    ap.add_argument("--samples", type=int, default=256)
-    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--samples", type=int, default=128)
+    ap.add_argument("--workers", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
-    batch = max(1, args.samples // (4 * max(args.workers, 1)))
+    batch = 256 if args.workers == 0 else max(1, args.samples // (4 * args.workers))
     rows = []
     # warm: the model build and the compiled kernel (cached), not part of the rate
-    run_clearance(loads_clearance(CASE.format(extra="", n=2, batch=2).replace("duration = 10.0", "duration = 1.0")),
+    run_clearance(loads_clearance(CASE.format(extra="", n=2, batch=2, speed=22.0).replace("duration = 10.0",
+                                                                                          "duration = 1.0")),
                   tempfile.mkdtemp(), figures=False)
-    for name, extra in (("gap", ""), ("store", STORE)):
-        cs = loads_clearance(CASE.format(extra=extra, n=args.samples, batch=batch))
+    for name, extra, speed in (("gap", "", 22.0), ("gap", "", 26.0), ("store", STORE, 26.0)):
+        cs = loads_clearance(CASE.format(extra=extra, n=args.samples, batch=batch, speed=speed))
         with tempfile.TemporaryDirectory() as out:
             c0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            p0 = time.process_time()
             t0 = time.perf_counter()
             res = run_clearance(cs, out, workers=args.workers, figures=False)
             wall = time.perf_counter() - t0
+            cpu = time.process_time() - p0
             c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
-        rate = args.samples / wall
-        rows.append({"study": name, "samples": args.samples, "workers": args.workers, "wall_s": wall,
-                     "worker_cpu_s": cpu, "runs_per_s": rate, "extrapolated_10000_s": 10000 / rate,
-                     "extrapolated_10x4096_s": 40960 / rate, "load_average": os.getloadavg()[0],
+        cpu += (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
+        per_run = cpu / args.samples
+        rows.append({"study": name, "speed_m_s": speed, "samples": args.samples, "workers": args.workers,
+                     "wall_s": wall, "cpu_s": cpu, "core_s_per_run": per_run,
+                     "extrapolated_10000_on_2_cores_s": 10000 * per_run / 2,
+                     "extrapolated_10x4096_on_2_cores_s": 40960 * per_run / 2, "load_average": os.getloadavg()[0],
                      "n_failed": res["n_diverged"]})
     if args.json:
         print(json.dumps(rows, indent=2))
     else:
         for r in rows:
-            print(f"{r['study']}: {r['samples']} samples x 10 s on {r['workers']} workers: {r['wall_s']:.1f} s "
-                  f"(worker CPU {r['worker_cpu_s']:.1f} s, load {r['load_average']:.1f}); {r['runs_per_s']:.1f} "
-                  f"runs/s -> 10,000 samples {r['extrapolated_10000_s']:.0f} s, 10 x 4,096 "
-                  f"{r['extrapolated_10x4096_s']:.0f} s")
+            print(f"{r['study']} at {r['speed_m_s']:g} m/s: {r['samples']} samples x 10 s: wall {r['wall_s']:.1f} s, "
+                  f"CPU {r['cpu_s']:.1f} s (load {r['load_average']:.1f}); {r['core_s_per_run']:.4f} core-s/run -> "
+                  f"10,000 samples {r['extrapolated_10000_on_2_cores_s']:.0f} s, 10 x 4,096 "
+                  f"{r['extrapolated_10x4096_on_2_cores_s']:.0f} s on 2 cores")
 
 
 if __name__ == "__main__":

@@ -196,21 +196,22 @@ def test_sobol_indices_dummy_and_gap(tmp_path):
 
 
 def test_allowable_gap_homogeneity_equals_gap_sampling(tmp_path):
-    """A second input (the store spring, ±15 %) makes P(exceed) vary smoothly with the gap: the allowable gap by
-    homogeneity (one run per sample) and by running every sample at each gap of a grid agree within their bands,
+    """The air density (0.9-1.5 kg/m³) scales the store's aerodynamic load at its rest angle ±δ/e2, hence the
+    wing-tip offset, so P(w_tip rms/h > 0.1) rises gradually with the gap: the allowable gap by homogeneity
+    (one run per sample at d = 1) and by running every sample at each gap of a grid agree within their bands,
     and the grid's exceedance probabilities are the homogeneous ones at the grid gaps."""
-    a1 = _unit_amplitude(speed=22.0, duration=2.0)
-    L = 1.0 * a1
-    grid = [0.6, 0.8, 0.9, 1.0, 1.1, 1.2, 1.4]
+    grid = [0.8, 1.0, 1.1, 1.2, 1.3, 1.4, 1.6, 2.0]
     unc = ('"freeplay.gap_ratio" = { dist = "uniform", low = 0.0, high = 2.0 }\n'
+           '"air.density" = { dist = "uniform", low = 0.9, high = 1.5 }\n'
            '"store.spring" = { dist = "uniform", low = 5000.0, high = 7000.0 }\n')
-    clr = (f"speeds = [22.0]\nlimits = {{ w_tip_rms_over_h = {L} }}\nsamples = 48\nsampler = 'random'\n"
+    clr = ("speeds = [22.0]\nlimits = { w_tip_rms_over_h = 0.1 }\nsamples = 48\nsampler = 'random'\n"
            "duration = 2.0\nbeta0_deg = 0.5\nic_per_unit_gap = true\np_star = 0.2\n")
     hom = run_clearance(loads_clearance(_case(unc, clr + "allowable_gap = 'homogeneity'\n")), tmp_path / "h",
                         figures=False)
     grd = run_clearance(loads_clearance(_case(unc, clr + f"allowable_gap = 'grid'\ngap_grid = {grid}\n")),
                         tmp_path / "g", figures=False)
     h, g = hom["allowable_gap_ratio"], grd["allowable_gap_ratio"]
+    assert h["ci_low"][0] < h["ci_high"][0]  # a band, not a jump: the density spreads the critical gaps
     lo = max(h["ci_low"][0], g["ci_low"][0] or 0.0)
     hi = min(h["ci_high"][0] or math.inf, g["ci_high"][0] or math.inf)
     assert lo <= hi, (h, g)
@@ -218,8 +219,11 @@ def test_allowable_gap_homogeneity_equals_gap_sampling(tmp_path):
     crit = hom.dataset["critical_gap_ratio"].values[:, 0]
     direct = np.array(g["probability"][0])
     scaled = np.array([np.mean(crit < x) for x in grid])
-    # float32 records: a sample within ~1e-5 of its critical gap may fall either side
-    assert np.abs(direct - scaled).max() <= 1.0 / 48 + 1e-12
+    # the store resting against the gap edge chatters: its rms moves by ~1e-3 relative with the rounding of
+    # the march (batch width, Newton path), so a sample that close to a grid gap may fall either side
+    near = np.array([np.sum(np.abs(crit / x - 1) < 2e-3) for x in grid])
+    assert np.all(np.abs(direct - scaled) * 48 <= near + 1e-9), (direct, scaled, near)
+    assert ((direct > 0) & (direct < 1)).sum() >= 3  # the comparison is not trivial
 
 
 def test_crossing_of_a_known_distribution():

@@ -355,6 +355,8 @@ def _clearance(values: dict, text: str, name: str, study: Study) -> Clearance:
         kwargs[k] = v
     kwargs.setdefault("duration", study.sweep.duration)
     kwargs.setdefault("transient", study.sweep.transient)
+    if "ic" in kwargs and ("beta0_deg" in kwargs or "tip0_over_h" in kwargs):
+        raise CaseFileError(f"{where('ic')}clearance.ic: give ic or beta0_deg/tip0_over_h, not both")
     if "ic" not in kwargs and "beta0_deg" not in kwargs and "tip0_over_h" not in kwargs:
         kwargs["ic"] = 1
     try:
@@ -404,8 +406,6 @@ def loads_clearance(text: str, name: str = "<case>", model: str | None = None,
                                     f"{rng} {units} (at most {OUTSIDE_TOLERANCE:g} outside); bound it (e.g. "
                                     "truncnorm, uniform)")
         unc.append((key, dist))
-    if any(k.startswith("initial.") for k, _ in unc) and clr.ic_per_unit_gap:
-        pass  # the sampled initial disturbance is then per unit gap too
     return ClearanceStudy(study=study, uncertain=tuple(unc), clearance=clr)
 
 
