@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from wingstore.analysis.lco import lco_metrics
 from wingstore.analysis.simulate import simulate

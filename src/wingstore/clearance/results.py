@@ -11,8 +11,6 @@ at every scale; an LCO that reached the divergence bound only because d = 1 is l
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..analysis.lco import MAX_STORE_PITCH_DEG, MAX_TIP_OVER_CHORD, MAX_TIP_OVER_CHORD_LARGE_DEFLECTION, validity

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 
@@ -288,9 +287,6 @@ class ClearanceStudy:
         b0, w0 = self.clearance.initial
         moving_ic = any(k.startswith("initial.") and d.point is None for k, d in self.uncertain)
         return self.clearance.ic_per_unit_gap or (b0 == 0 and w0 == 0 and not moving_ic)
-
-
-_QUOTED = re.compile(r'^\s*"([^"]+)"\s*=|^\s*([A-Za-z0-9_.\-]+)\s*=')
 
 
 def _where_uncertain(text: str, name: str, key: str | None) -> str:
