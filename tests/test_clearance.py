@@ -307,3 +307,16 @@ def test_cli_json_keys(tmp_path):
 
     with xr.open_dataset(tmp_path / "o" / "clearance.nc", engine="h5netcdf") as ds:
         assert ds.sizes["sample"] == 64 and not missing_metadata(ds)
+
+
+def test_cli_bad_input_is_one_line_exit_2(tmp_path, capsys):
+    from wingstore.cli import main
+
+    p = tmp_path / "c.toml"
+    p.write_text(_case('"freeplay.gap_ratio" = { dist = "normal", mean = 0.5, std = 0.5 }\n', "speeds = [22.0]\n"))
+    with pytest.raises(SystemExit) as exc:
+        main(["clearance", str(p), "--out", str(tmp_path / "o"), "--quiet"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"{p}:7: uncertain.freeplay.gap_ratio:" in err
+    assert not (tmp_path / "o").exists()
