@@ -175,3 +175,15 @@ def test_gallery_example_runs(path, monkeypatch, tmp_path):
     runpy.run_path(str(path), run_name="__main__")
     assert plt.get_fignums(), f"{path.name} draws nothing"
     plt.close("all")
+
+
+def test_clearance_from_the_system_object_is_the_deterministic_run(tmp_path):
+    """An empty [uncertain]: one run per speed, the system's own case — the same as its ``simulate``."""
+    wing = ws.WingStore.preset("paper", store_span=0.68, gap_ratio=0.5, integrator={"plate_nonlinearity": False})
+    res = wing.clearance(tmp_path / "out", clearance={"speeds": [22.0], "limits": {"beta_rms_deg": 0.1},
+                                                      "samples": 16, "duration": 2.0})
+    ref = wing.simulate(speed=22.0, ic=1, duration=2.0).metrics()
+    assert res["deterministic"] and res["n_samples"] == 1
+    assert res.dataset["beta_rms_deg"].values[0, 0] == ref["beta_rms_deg"][0]
+    with pytest.raises(ws.ConfigError, match="uncertain"):
+        wing.clearance(tmp_path / "bad", clearance={"speeds": [22.0]}, uncertain=[1])

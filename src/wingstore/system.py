@@ -364,6 +364,40 @@ class WingStore:
         return SweepTable(system=system, dataset=table)
 
 
+    def clearance(self, out_dir, *, clearance: dict, uncertain: dict | None = None, workers: int = 0,
+                  scheduler: str | None = None, sobol: bool = False, replace: bool = False, progress: bool = False):
+        """Freeplay clearance of this system: probabilities of an LCO and of exceeding each limit over the speeds,
+        amplitude quantiles, the allowable gap and (``sobol``) Sobol indices, run as restartable batches in
+        ``out_dir``.
+
+        Parameters
+        ----------
+        clearance
+            The case file's ``[clearance]`` table as a dictionary (``speeds``, ``limits``, ``samples``,
+            ``sampler``, ``seed``, ``duration``, ...; ``docs/model.md``, freeplay clearance).
+        uncertain
+            The ``[uncertain]`` table: ``{"table.key": {"dist": ..., parameters in SI units}}``; empty or
+            ``None``: the deterministic case.
+
+        Returns
+        -------
+        wingstore.clearance.ClearanceResult
+            The JSON summary (a dict) with ``.dataset``, every sample.
+        """
+        import tomli_w
+
+        from .clearance import loads_clearance, run_clearance
+
+        for name, table in (("clearance", clearance), ("uncertain", uncertain or {})):
+            if not isinstance(table, dict):
+                raise ConfigError(f"{name}: expected a dictionary (the case file's [{name}] table)")
+        text = self.to_case() + "\n" + tomli_w.dumps({"uncertain": dict(uncertain or {}),
+                                                      "clearance": dict(clearance)})
+        cs = loads_clearance(text, name="<clearance>")
+        return run_clearance(cs, out_dir, workers=workers, scheduler=scheduler, case_file=text, progress=progress,
+                             replace=replace, sobol=sobol)
+
+
 def _speed_range(speed_range) -> tuple[float, float]:
     try:
         lo, hi = (float(v) for v in speed_range)
