@@ -20,10 +20,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
+
+from .sizes import lattice_estimate, plate_estimate
 
 __all__ = [
     "ConfigError",
+    "check_value",
+    "check_range",
     "Planform",
     "Plate",
     "Store",
@@ -39,6 +44,7 @@ __all__ = [
     "Integrator",
     "Sweep",
     "Study",
+    "check_divergence_bound",
     "CALIBRATED_YOUNGS_MODULUS",
     "MAX_SPEED",
 ]
@@ -53,14 +59,119 @@ def _require(cond: bool, name: str, message: str) -> None:
         raise ConfigError(f"{name}: {message}")
 
 
-def _numbers_finite(obj) -> None:
-    """Every number of a dataclass (scalars and tuple elements) must be finite: NaN and inf never pass."""
+def _is_bool(v) -> bool:
+    return isinstance(v, bool) or type(v).__name__ in ("bool_", "bool") and type(v).__module__ == "numpy"
+
+
+def _short(v) -> str:
+    r = repr(v)
+    return r if len(r) <= 60 else r[:57] + "..."
+
+
+#: what each annotation word accepts, as (test, description, normalisation); bool is no number and a number no bool
+_KINDS = {
+    "bool": (_is_bool, "true or false", bool),
+    "int": (lambda v: isinstance(v, numbers.Integral) and not _is_bool(v), "an integer", int),
+    "float": (lambda v: isinstance(v, numbers.Real) and not _is_bool(v), "a number", float),
+    "str": (lambda v: isinstance(v, str), "a string", str),
+    "None": (lambda v: v is None, "None", lambda v: v),
+}
+
+
+def _alternatives(annotation: str) -> list[str]:
+    return [a.strip() for a in annotation.split("|")]
+
+
+def _describe(alt: str) -> str:
+    if alt.startswith("tuple["):
+        items = [i.strip() for i in alt[6:-1].split(",")]
+        if items[-1] == "...":
+            return f"a sequence of {_KINDS[items[0]][1].split(' ', 1)[-1]}s"
+        return f"{len(items)} {_KINDS[items[0]][1].split(' ', 1)[-1]}s"
+    return _KINDS[alt][1] if alt in _KINDS else f"a wingstore.config.{alt}"
+
+
+def _accept(alt: str, value, namespace: dict):
+    """``(True, normalised value)`` when ``value`` is of the annotation word ``alt``, else ``(False, None)``."""
+    if alt in _KINDS:
+        ok, _, norm = _KINDS[alt]
+        return (True, norm(value)) if ok(value) else (False, None)
+    if alt.startswith("tuple["):
+        if isinstance(value, (str, bytes, dict)) or not hasattr(value, "__iter__") or getattr(value, "ndim", 1) != 1:
+            return False, None
+        items = [i.strip() for i in alt[6:-1].split(",")]
+        value = tuple(value)
+        kinds = [items[0]] * len(value) if items[-1] == "..." else items
+        if len(kinds) != len(value) or not all(_KINDS[k][0](v) for k, v in zip(kinds, value)):
+            return False, None
+        return True, tuple(_KINDS[k][2](v) for k, v in zip(kinds, value))
+    cls = namespace.get(alt)
+    return (True, value) if cls is not None and isinstance(value, cls) else (False, None)
+
+
+def check_value(name: str, value, annotation: str, lo=None, hi=None, *, lo_open: bool = False,
+                hi_open: bool = False, why: str = ""):
+    """The one validation of a parameter: ``value`` of the type ``annotation``, finite, within [lo, hi].
+
+    Parameters
+    ----------
+    name
+        The parameter's name, first in the message of the :class:`ConfigError` raised.
+    value
+        What was given.
+    annotation
+        Its type as written in an annotation: ``"float"`` (any real number but a bool), ``"int"`` (an
+        integer, not a bool and not 30.0 or 30.5), ``"bool"``, ``"str"``, ``"None"``,
+        ``"tuple[float, ...]"`` (a sequence of numbers), ``"tuple[float, float]"`` (exactly two), the
+        name of a class of this module, or alternatives joined by ``|``.
+    lo, hi
+        Bounds of a number or of every element of a sequence (``None``: unbounded); ``lo_open``,
+        ``hi_open`` exclude them; ``why`` is appended to the range message.
+
+    Returns
+    -------
+    The value normalised (Python ``int``/``float``/``bool``, sequences as tuples).
+    """
+    for alt in _alternatives(annotation):
+        ok, out = _accept(alt, value, globals())
+        if ok:
+            break
+    else:
+        want = " or ".join(_describe(a) for a in _alternatives(annotation))
+        raise ConfigError(f"{name}: expected {want}, got {type(value).__name__} {_short(value)}")
+    for x in out if isinstance(out, tuple) else (out,):
+        if isinstance(x, (int, float)) and not isinstance(x, bool):
+            if not math.isfinite(x):
+                raise ConfigError(f"{name}: must be a finite number (got {x!r})")
+            below = lo is not None and (x <= lo if lo_open else x < lo)
+            above = hi is not None and (x >= hi if hi_open else x > hi)
+            if below or above:
+                left = "(" if lo_open else "["
+                right = ")" if hi_open else "]"
+                span = f"{left}{'-inf' if lo is None else f'{lo:g}'}, {'inf' if hi is None else f'{hi:g}'}{right}"
+                raise ConfigError(f"{name}: must lie in {span}{why} (got {x!r})")
+    return out
+
+
+def check_range(name: str, value, lo=None, hi=None, why: str = "") -> tuple[float, float]:
+    """Two finite numbers ``lo <= a < b <= hi`` (a speed or amplitude range); else a :class:`ConfigError`."""
+    a, b = check_value(name, value, "tuple[float, float]", lo, hi, why=why)
+    _require(a < b, name, f"needs lo < hi (got {a!r}, {b!r})")
+    return a, b
+
+
+def _fields_valid(obj) -> None:
+    """Every field of a config dataclass of its annotated type (normalised in place) and finite."""
     for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        items = v if isinstance(v, tuple) else (v,)
-        for x in items:
-            if isinstance(x, (int, float)) and not isinstance(x, bool) and not math.isfinite(x):
-                raise ConfigError(f"{f.name}: must be a finite number (got {x!r})")
+        v = check_value(f.name, getattr(obj, f.name), f.type)
+        if v is not getattr(obj, f.name):
+            object.__setattr__(obj, f.name, v)
+
+
+def _require_size(estimate, name: str, prefix: str = "") -> None:
+    """Refuse a build whose measured cost model (``wingstore.sizes``) exceeds the budget, printing the estimate."""
+    why = estimate.refusal()
+    _require(why is None, name, f"{prefix}{why}")
 
 
 def _in(value, lo, hi, name: str, what: str = "") -> None:
@@ -96,7 +207,7 @@ class Planform:
     clamp_end: float = 0.3048  #: x where the root clamp ends [m]
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(self.root_chord > 0, "root_chord", "must be positive")
         _require(0 <= self.clamp_start < self.clamp_end, "clamp_start", "must satisfy 0 <= clamp_start < clamp_end")
         _require(
@@ -116,8 +227,6 @@ class Planform:
         return 0.5 * self.root_chord**2
 
 
-#: largest structured mesh: 80² triangles (≈ 30 000 Argyris DOFs, ≈ 1.5 GB to assemble and factor)
-MAX_MESH_DIVISIONS = 80
 #: most transverse modes: the von Kármán factor grows like N⁴ (N = 40: 9e6 numbers per component set), and
 #: modes above ~40 (several hundred Hz) are not resolved by the lattice nor by Δt = Δx/U
 MAX_PLATE_MODES = 40
@@ -148,13 +257,13 @@ class Plate:
     theory: str = "von-karman"
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(self.thickness > 0, "thickness", "must be positive")
         _require(self.youngs_modulus > 0, "youngs_modulus", "must be positive")
         _require(-1 < self.poisson < 0.5, "poisson", "must lie in (-1, 0.5)")
         _require(self.density > 0, "density", "must be positive")
-        _in(self.mesh_divisions, 4, MAX_MESH_DIVISIONS, "mesh_divisions",
-            " (the plate build grows like n^4; n = 80 needs about 1.5 GB)")
+        _require(self.mesh_divisions >= 4, "mesh_divisions", f"must be at least 4 (got {self.mesh_divisions})")
+        _require_size(plate_estimate(self.mesh_divisions), "mesh_divisions")
         _in(self.n_modes, 1, MAX_PLATE_MODES, "n_modes", " (modes above ~40 are resolved neither by the lattice "
             "nor by the time step, and the von Kármán factor grows like N^4)")
         _require(self.condensation in ("exact", "modal"), "condensation", "must be 'exact' or 'modal'")
@@ -208,11 +317,8 @@ class Store:
     nose_length: float = 0.0254  #: paraboloidal nose length [m]
 
     def __post_init__(self) -> None:
+        _fields_valid(self)
         bi = self.body_integrals
-        if not isinstance(bi, str):
-            _require(len(tuple(bi)) == 3, "body_integrals", "needs three numbers")
-            object.__setattr__(self, "body_integrals", tuple(float(v) for v in bi))
-        _numbers_finite(self)
         _require(0 <= self.span_fraction < 1, "span_fraction", "store span y_s/c must lie in [0, 1)")
         for name in ("e2", "mass_store", "pitch_inertia", "spring", "tube_diameter", "tube_length", "nose_length"):
             _require(getattr(self, name) > 0, name, "must be positive")
@@ -248,7 +354,7 @@ class Freeplay:
     law: str = "continuous"  #: "continuous" f = k(x - δ sign x) or "literal" eq 20 (k switched)
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(self.gap_ratio >= 0, "gap_ratio", "freeplay gap must be non-negative")
         _require(self.gap_ratio <= MAX_GAP_RATIO, "gap_ratio", f"must be at most {MAX_GAP_RATIO:g}")
         _require(self.law in ("continuous", "literal"), "law", "must be 'continuous' or 'literal'")
@@ -264,9 +370,12 @@ class Lattice:
     pressure_point: str = "split"  #: "split" | "vortex" | "centre": where eq 26 evaluates ψ
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
-        _in(self.km, 2, 40, "km", " (km = 40 is a 2220-vortex lattice whose eigen-decomposition takes minutes)")
-        _in(self.wake_rows, 1, 200, "wake_rows", " (a positive wake length, at most 200 elements)")
+        _fields_valid(self)
+        _require(self.km >= 2, "km", f"must be at least 2 (got {self.km})")
+        _require(self.wake_rows >= 1, "wake_rows", f"must be at least 1 (got {self.wake_rows})")
+        wake = self.km * self.wake_rows
+        _require_size(lattice_estimate(self.n_vortices()), "wake_rows" if 2 * wake > self.n_vortices() else "km",
+                      f"km = {self.km}, wake_rows = {self.wake_rows}: ")
         _require(0 < self.alpha <= 1, "alpha", "must lie in (0, 1]")
         _require(self.pressure_point in ("split", "vortex", "centre"), "pressure_point", "must be split|vortex|centre")
 
@@ -285,7 +394,7 @@ class ROM:
     correction: str = "static"
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(self.n_modes >= 0, "n_modes", "must be non-negative")
         _require(self.correction in ("rate", "static", "none"), "correction", "must be 'rate', 'static' or 'none'")
 
@@ -295,7 +404,7 @@ class Air:
     density: float = 1.225  #: ρ∞ [kg/m³] (not given by the paper)
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(self.density > 0, "density", "must be positive")
 
 
@@ -307,7 +416,7 @@ class Damping:
     store_ratio: float = 0.0  #: ζ of store pitch (on a rigid wing)
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(0 <= self.plate_ratio < 1, "plate_ratio", "must lie in [0, 1)")
         _require(0 <= self.store_ratio < 1, "store_ratio", "must lie in [0, 1)")
 
@@ -337,6 +446,7 @@ class ModelConfig:
     damping: Damping = field(default_factory=Damping)
 
     def __post_init__(self) -> None:
+        _fields_valid(self)
         c = self.planform.root_chord
         _require(self.plate.thickness <= 0.05 * c, "plate.thickness",
                  f"Kirchhoff plate theory needs h <= 0.05 c = {0.05 * c:.4g} m")
@@ -390,9 +500,7 @@ class InitialCondition:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        if self.q is not None:
-            object.__setattr__(self, "q", tuple(float(v) for v in self.q))
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(abs(self.beta_deg) < 90, "beta0", "initial store pitch must lie in (-90, 90) deg")
         _require(abs(self.tip_over_h) <= 1e4, "tip_over_h", "must lie in [-1e4, 1e4] plate thicknesses")
 
@@ -407,7 +515,7 @@ class Case:
     ic: InitialCondition = field(default_factory=InitialCondition)
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         if self.store_span is not None:
             _require(0 <= self.store_span < 1, "store_span", "store span y_s/c must lie in [0, 1)")
         _require(0 < self.speed <= MAX_SPEED, "speed", f"must lie in (0, {MAX_SPEED:g}] m/s (the lattice is "
@@ -433,7 +541,7 @@ class Integrator:
     max_beta_deg: float = 45.0  #: divergence bound on |β| [deg]
 
     def __post_init__(self) -> None:
-        _numbers_finite(self)
+        _fields_valid(self)
         _in(self.corrections, 1, 50, "corrections")
         _require(0 < self.newton_tol < 1, "newton_tol", "must lie in (0, 1)")
         _in(self.newton_iterations, 1, 200, "newton_iterations")
@@ -473,9 +581,7 @@ class Sweep:
     batch_size: int = 60  #: cases per batch handed to one worker
 
     def __post_init__(self) -> None:
-        for name in ("store_spans", "gap_ratios", "speed_ratios", "speeds", "initial_conditions", "beta0_deg"):
-            object.__setattr__(self, name, tuple(getattr(self, name)))
-        _numbers_finite(self)
+        _fields_valid(self)
         _require(len(self.store_spans) > 0, "store_spans", "needs at least one store location")
         for s in self.store_spans:
             _require(0 <= s < 1, "store_spans", f"store span {s} must lie in [0, 1)")
@@ -510,3 +616,21 @@ class Study:
     model: ModelConfig = field(default_factory=ModelConfig)
     integrator: Integrator = field(default_factory=Integrator)
     sweep: Sweep = field(default_factory=Sweep)
+
+    def __post_init__(self) -> None:
+        _fields_valid(self)
+        check_divergence_bound(self.integrator, self.model)
+
+
+def check_divergence_bound(integrator: Integrator, config: ModelConfig) -> None:
+    """``integrator.max_tip_over_h`` h must not exceed the root chord c of ``config``.
+
+    A tip deflection of one chord (an average slope of 45° from root to tip) is far beyond every plate
+    theory of the model — von Kármán's moderate rotations end at 0.1 c, the large-deflection model's
+    verified range at 0.2 c (``wingstore.analysis.lco.validity``) — so a larger divergence bound only lets
+    a diverging record grow past the single-precision range of its samples (3.4e38) instead of stopping it.
+    """
+    h, c = config.plate.thickness, config.planform.root_chord
+    _require(integrator.max_tip_over_h * h <= c, "integrator.max_tip_over_h",
+             f"must be at most c/h = {c / h:.4g} (got {integrator.max_tip_over_h:g}: a divergence bound beyond a "
+             f"tip deflection of one root chord, {c:g} m, where no plate theory of the model holds)")

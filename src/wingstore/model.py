@@ -80,6 +80,11 @@ def _build_wing(key: ModelConfig) -> WingModel:
 
 
 def _assemble_wing(key: ModelConfig) -> WingModel:
+    from .sizes import lattice_estimate, plate_estimate
+
+    for est in (plate_estimate(key.plate.mesh_divisions), lattice_estimate(key.lattice.n_vortices())):
+        if est.seconds > 60:  # accepted (under wingstore.sizes.MAX_BUILD_SECONDS), but said before the wait
+            log.warning("building %s (once: the result is cached)", est)
     t0 = time.perf_counter()
     modes = plate_modes(key.planform, key.plate)
     geom = delta_lattice(key.planform, key.lattice)

@@ -7,6 +7,9 @@ by the metrics of ``wingstore.analysis.lco`` over the second half of its record,
 matched into attractors:
 
 * ``diverged`` — the engine stopped the run;
+* ``unclassified`` — the record is too short to tell (class ``too-short`` of
+  ``wingstore.analysis.lco``: fewer than ``MIN_PERIODS`` periods of the first mode after the
+  transient); it has no metrics, so no rest point or amplitude is claimed for it;
 * ``rest`` — the wing at rest (w_tip rms < :data:`REST_TIP`) with the store still or
   chattering at a gap edge (β's rms about its mean below :data:`REST_PITCH` of δ/e2);
 * ``freeplay LCO about one rest point`` — small wing motion (w_tip rms below 1 h), the store
@@ -28,7 +31,7 @@ import time
 import numpy as np
 
 from ..config import Case, InitialCondition, Integrator, ModelConfig
-from .lco import LARGE_AMPLITUDE, lco_metrics
+from .lco import LARGE_AMPLITUDE, MIN_PERIODS, lco_metrics
 from .simulate import simulate
 
 __all__ = ["basin_map", "KINDS", "REST_TIP", "REST_PITCH"]
@@ -37,13 +40,15 @@ __all__ = ["basin_map", "KINDS", "REST_TIP", "REST_PITCH"]
 REST_TIP = 1e-3
 #: store pitch rms about its mean, as a fraction of δ/e2, below which the store rests (or chatters) at a gap edge
 REST_PITCH = 0.05
-KINDS = ("diverged", "rest", "freeplay LCO about one rest point", "freeplay LCO about two rest points",
+KINDS = ("diverged", "unclassified", "rest", "freeplay LCO about one rest point", "freeplay LCO about two rest points",
          "plate-limited LCO", "quasi-periodic/chaotic")
 
 
 def _kind(cls, w_rms, b_mean, b_std, gap_angle) -> str:
     if cls == "diverged":
         return "diverged"
+    if cls == "too-short":
+        return "unclassified"
     if cls in ("quasi-periodic/chaotic", "chaotic", "quasi-periodic", "growing"):
         return "quasi-periodic/chaotic"
     if w_rms >= LARGE_AMPLITUDE:
@@ -64,7 +69,7 @@ def _match(kinds, w, f, side):
         for a, (k, wr, fr, sd) in enumerate(reps):
             if k != kinds[i] or sd != side[i]:
                 continue
-            if k in ("diverged", "quasi-periodic/chaotic", "rest"):
+            if k in ("diverged", "unclassified", "quasi-periodic/chaotic", "rest"):
                 out[i] = a
                 break
             if abs(w[i] - wr) <= 0.1 * max(wr, 1e-12) and abs(f[i] - fr) <= 0.02 * max(fr, 1e-12):
@@ -84,16 +89,23 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
     Returns an xarray Dataset: ``attractor`` (beta0, tip0) indices into the ``attractor`` table (``label``,
     ``kind``, ``count``, ``w_tip_rms_over_h``, ``beta_mean_deg``, ``frequency_hz``) and each run's metrics.
     """
-    from ..config import ConfigError
+    from ..config import check_range, check_value
     from ..io.results import provenance, table_dataset
 
-    if not (isinstance(grid, int) and 2 <= grid <= 256):
-        raise ConfigError(f"grid: must be an integer in [2, 256] (got {grid!r})")
-    for name, r in (("beta0_range", beta0_deg), ("tip0_range", tip0_over_h)):
-        if len(r) != 2 or not all(math.isfinite(v) for v in r) or not r[0] < r[1]:
-            raise ConfigError(f"{name}: need two finite numbers lo < hi (got {r!r})")
-    config = config or ModelConfig()
-    integrator = integrator or Integrator(record_every=2)
+    config = check_value("config", config, "ModelConfig | None") or ModelConfig()
+    integrator = check_value("integrator", integrator, "Integrator | None") or Integrator(record_every=2)
+    grid = check_value("grid", grid, "int", 2, 256)
+    store_span = check_value("store_span", store_span, "float", 0, 1, hi_open=True, why=" (a basin map needs a store)")
+    beta0_deg = check_range("beta0_deg", beta0_deg, -90, 90, why=" deg")
+    tip0_over_h = check_range("tip0_over_h", tip0_over_h, -1e4, 1e4)
+    duration = check_value("duration", duration, "float", 0, 3600, lo_open=True, why=" s")
+    transient = check_value("transient", transient, "float", 0, 1, hi_open=True)
+    if progress is not None and not callable(progress):
+        from ..config import ConfigError
+
+        raise ConfigError(f"progress: expected a callable or None, got {type(progress).__name__}")
+    config.with_store_span(store_span)  # the store must fit on the wing (ModelConfig's check)
+    Case(store_span=store_span, speed=speed, gap_ratio=gap_ratio)  # the speed and gap limits of every run
     b0 = np.linspace(*beta0_deg, grid)
     w0 = np.linspace(*tip0_over_h, grid)
     cases = [Case(store_span=store_span, speed=speed, gap_ratio=gap_ratio,
@@ -106,12 +118,15 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
     b_std = np.sqrt(np.maximum(np.nan_to_num(met.beta_rms_deg) ** 2 - np.nan_to_num(met.beta_mean_deg) ** 2, 0.0))
     kinds = [_kind(c, w, m, s, gap_angle) for c, w, m, s in
              zip(met.classification, np.nan_to_num(met.w_tip_rms_over_h), np.nan_to_num(met.beta_mean_deg), b_std)]
-    side = [0 if k in ("freeplay LCO about two rest points", "diverged", "quasi-periodic/chaotic")
+    side = [0 if k in ("freeplay LCO about two rest points", "diverged", "unclassified", "quasi-periodic/chaotic")
             else int(np.sign(m)) for k, m in zip(kinds, np.nan_to_num(met.beta_mean_deg))]
     idx, reps = _match(kinds, np.nan_to_num(met.w_tip_rms_over_h), np.nan_to_num(met.frequency_hz), side)
     n = len(reps)
     counts = np.bincount(idx, minlength=n)
-    mean = lambda v, a: float(np.nanmean(v[idx == a])) if np.any(idx == a) else math.nan  # noqa: E731
+    def mean(v, a):  # over the attractor's runs that have the metric (none for unclassified or diverged runs)
+        v = v[(idx == a) & np.isfinite(v)]
+        return float(v.mean()) if v.size else math.nan
+
     labels, wr, bm, fr = [], [], [], []
     for a, (k, _, _, sd) in enumerate(reps):
         wr.append(mean(met.w_tip_rms_over_h, a))
@@ -119,7 +134,13 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
         fr.append(mean(met.frequency_hz, a))
         where = {1: " (+ rest point)", -1: " (- rest point)"}.get(sd, "")
         detail = "" if k in ("diverged", "quasi-periodic/chaotic") else f", {wr[-1]:.3g} h, {fr[-1]:.3g} Hz"
-        labels.append(f"{k}{where}{detail}" if k != "rest" else f"rest at beta = {bm[-1]:+.3f} deg")
+        if k == "unclassified":
+            labels.append(f"unclassified: records too short to classify (fewer than {MIN_PERIODS:g} periods of "
+                          f"the first mode after the transient); lengthen duration")
+        elif k == "rest":
+            labels.append(f"rest at beta = {bm[-1]:+.3f} deg")
+        else:
+            labels.append(f"{k}{where}{detail}")
     shape = (grid, grid)
     dims = ("beta0", "tip0")
     ds = table_dataset("attractor", {

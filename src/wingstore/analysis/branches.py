@@ -1370,6 +1370,9 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     ``long_name``.  :func:`branches_to_dict` gives the CLI's view.
     """
     t0 = time.perf_counter()
+    _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics, plate_nonlinearity, starts,
+                            stability, stability_harmonics, stability_every, growth_tol, locate, n_multipliers,
+                            keep_harmonics)
     if isinstance(model_or_problem, BranchProblem):
         problem = model_or_problem
     else:
@@ -1382,6 +1385,36 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
                           keep_harmonics=keep_harmonics)
     ds.attrs["seconds"] = time.perf_counter() - t0
     return ds
+
+
+#: most harmonics of a branch (the command line's bound: the balance grows like H² per Newton step)
+MAX_HARMONICS = 60
+
+
+def _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics, plate_nonlinearity, starts,
+                            stability, stability_harmonics, stability_every, growth_tol, locate, n_multipliers,
+                            keep_harmonics) -> None:
+    """:func:`lco_branches`' arguments, checked before any work (``wingstore.config.check_value``)."""
+    from ..config import MAX_GAP_RATIO, MAX_SPEED, ConfigError, check_range, check_value
+    from ..model import AeroelasticModel
+
+    if not isinstance(model_or_problem, (AeroelasticModel, BranchProblem)):
+        raise ConfigError(f"model_or_problem: expected an AeroelasticModel or a BranchProblem, got "
+                          f"{type(model_or_problem).__name__}")
+    check_value("gap_ratio", gap_ratio, "float", 0, MAX_GAP_RATIO)
+    check_range("speed_range", speed_range, 0, MAX_SPEED, why=" m/s (incompressible lattice: Mach <= 0.3)")
+    check_value("harmonics", harmonics, "int", 1, MAX_HARMONICS)
+    for name, v in (("plate_nonlinearity", plate_nonlinearity), ("stability", stability), ("locate", locate),
+                    ("keep_harmonics", keep_harmonics)):
+        check_value(name, v, "bool")
+    starts = check_value("starts", (starts,) if isinstance(starts, str) else starts, "tuple[str, ...]")
+    if not starts or any(x not in ("engaged", "inside") for x in starts):
+        raise ConfigError(f"starts: expected 'engaged' and/or 'inside' (got {starts!r})")
+    check_value("stability_harmonics", stability_harmonics, "int | None", 1, harmonics,
+                why=" (at most the branch's harmonics)")
+    check_value("stability_every", stability_every, "int", 1, 10**6)
+    check_value("growth_tol", growth_tol, "float", 0, None)
+    check_value("n_multipliers", n_multipliers, "int", 1, 10**4)
 
 
 def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growth_tol: float = GROWTH_TOL,

@@ -108,13 +108,20 @@ def flutter_speed(model: AeroelasticModel, speed_range: tuple[float, float] = (2
 
 
 def _flutter_speed(model, speed_range, step, full_lattice, growth_tol) -> FlutterResult:
-    lo, hi = map(float, speed_range)
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-        raise ValueError(f"speed_range: need finite 0 < U_min < U_max (got {lo!r}, {hi!r})")
+    from ..config import ConfigError, check_range, check_value
+
+    if not isinstance(model, AeroelasticModel):
+        raise ConfigError(f"model: expected an AeroelasticModel (wingstore.build_model), got {type(model).__name__}")
+    lo, hi = check_range("speed_range", speed_range, 0, None)
+    if lo <= 0:
+        raise ConfigError(f"speed_range: need 0 < U_min (got {lo!r})")
     if hi > MAX_SPEED:
-        raise ValueError(f"speed_max: at most {MAX_SPEED:g} m/s (the lattice is incompressible: Mach <= 0.3)")
-    if not (np.isfinite(step) and step > 0) or (hi - lo) / step > 10_000:
-        raise ValueError(f"step: need 0 < step and at most 10000 grid speeds (got {step!r})")
+        raise ConfigError(f"speed_max: at most {MAX_SPEED:g} m/s (the lattice is incompressible: Mach <= 0.3)")
+    step = check_value("step", step, "float", 0, None, lo_open=True)
+    if (hi - lo) / step > 10_000:
+        raise ConfigError(f"step: need 0 < step and at most 10000 grid speeds (got {step!r})")
+    check_value("full_lattice", full_lattice, "bool")
+    growth_tol = check_value("growth_tol", growth_tol, "float", 0, None)
     aero = "full lattice" if full_lattice else "rom"
     name = model.name
     span = model.config.store.span_fraction if model.has_store else None

@@ -8,7 +8,8 @@ is discarded.  On the rest:
   refined by parabolic interpolation of the log-magnitude;
 * classification rule (stated, testable), with r1…r4 the rms of the window's
   four quarters:
-  - ``diverged``: the engine stopped the case;
+  - ``diverged``: the engine stopped the case (or a sample is not finite): no LCO metric (NaN,
+    ``null`` in JSON), and a validity that says so;
   - ``too-short``: the window holds fewer than :data:`MIN_PERIODS` periods of the
     first wing/store mode (or fewer than 16 samples): no class, and no LCO metric
     (NaN, ``null`` in JSON);
@@ -29,7 +30,7 @@ Validity (:func:`validity`): von Kármán theory is for moderate rotations; a pe
 deflection beyond :data:`MAX_TIP_OVER_CHORD` of the root chord (mode-1 slopes beyond
 0.13 rad for this plate) is flagged (for the large-deflection plate: beyond
 :data:`MAX_TIP_OVER_CHORD_LARGE_DEFLECTION`, the range it was checked over), and so is a store pitch beyond the slender-body
-theory's small-angle range (:data:`MAX_STORE_PITCH_DEG`).
+theory's small-angle range (:data:`MAX_STORE_PITCH_DEG`); a peak that is not finite is out of range.
 """
 
 from __future__ import annotations
@@ -100,6 +101,8 @@ class LCOMetrics:
     validity: list  #: "ok" or the reasons the result lies outside the model's validity (:func:`validity`)
     lyapunov: np.ndarray  #: largest Lyapunov exponent [1/s] (NaN: not computed)
     lyapunov_error: np.ndarray  #: its standard error [1/s]
+    #: why an exponent that was asked for is NaN (too few renormalisations), else None
+    lyapunov_note: list | None = None
 
     def row(self, i: int) -> dict:
         """Case ``i`` as plain values (NaN as ``None``: JSON's null)."""
@@ -121,6 +124,7 @@ class LCOMetrics:
             "validity": self.validity[i],
             "lyapunov_exponent_per_s": num(self.lyapunov),
             "lyapunov_error_per_s": num(self.lyapunov_error),
+            "lyapunov_note": self.lyapunov_note[i] if self.lyapunov_note is not None else None,
         }
 
 
@@ -135,9 +139,13 @@ def validity(tip_peak_over_h: float, beta_peak_deg: float, thickness: float, cho
         limit, why = MAX_TIP_OVER_CHORD_LARGE_DEFLECTION, "beyond the large-deflection model's verified range"
     else:
         limit, why = MAX_TIP_OVER_CHORD, "rotations beyond von Karman's moderate range"
-    if math.isfinite(tip_peak_over_h) and tip_peak_over_h * thickness > limit * chord:
+    if not math.isfinite(tip_peak_over_h):
+        out.append(f"tip deflection not finite ({tip_peak_over_h!r}): out of range")
+    elif tip_peak_over_h * thickness > limit * chord:
         out.append(f"tip deflection {tip_peak_over_h * thickness / chord:.2f} c > {limit:g} c: {why}")
-    if math.isfinite(beta_peak_deg) and beta_peak_deg > MAX_STORE_PITCH_DEG:
+    if not math.isfinite(beta_peak_deg):
+        out.append(f"store pitch not finite ({beta_peak_deg!r}): out of range")
+    elif beta_peak_deg > MAX_STORE_PITCH_DEG:
         out.append(f"store pitch {beta_peak_deg:.1f} deg > {MAX_STORE_PITCH_DEG:g} deg: beyond slender-body "
                    "small angles")
     return "; ".join(out) if out else "ok"
@@ -162,15 +170,29 @@ def _incommensurate(x: np.ndarray, dt: float) -> bool:
     return all(abs(r * q - round(r * q)) > tol * q for q in range(1, 7))
 
 
+#: the validity of a diverged record: no limit cycle to judge
+DIVERGED_VALIDITY = ("diverged: no limit cycle (the record ends where the divergence bound of [integrator] "
+                     "max_tip_over_h or max_beta_deg, or a non-finite state, stopped it)")
+
+
 def lco_metrics(hist: TimeHistories, transient: float = 0.5) -> LCOMetrics:
-    """Metrics of every case of ``hist`` over its steady-state window."""
-    if not 0 <= transient < 1:
-        raise ValueError("transient: fraction must lie in [0, 1)")
+    """Metrics of every case of ``hist`` over its steady-state window.
+
+    A diverged case (``hist.status``) has no metric (NaN), class ``diverged`` and the validity
+    :data:`DIVERGED_VALIDITY`; so has a case with a non-finite sample in its window.
+    """
+    from ..config import ConfigError, check_value
+
+    if not isinstance(hist, TimeHistories):
+        raise ConfigError(f"hist: expected wingstore.analysis.simulate.TimeHistories, got {type(hist).__name__}")
+    transient = check_value("transient", transient, "float", 0, 1, hi_open=True, why=" (a fraction of the record)")
     out = {k: [] for k in ("wr", "wp", "br", "bm", "bp", "ar", "f", "fb", "cls", "val")}
     n_cases = len(hist)
     lam = hist.lyapunov if hist.lyapunov is not None else np.full(n_cases, np.nan)
     lam_err = hist.lyapunov_error if hist.lyapunov_error is not None else np.full(n_cases, np.nan)
-    from .lyapunov import CHAOS_FLOOR
+    from .lyapunov import CHAOS_FLOOR, rounds_note
+
+    notes = None if hist.lyapunov_rounds is None else [rounds_note(k) for k in hist.lyapunov_rounds]
 
     def rms(v):
         return float(np.sqrt(np.mean(v * v))) if v.size else math.nan
@@ -183,12 +205,14 @@ def lco_metrics(hist: TimeHistories, transient: float = 0.5) -> LCOMetrics:
         s = int(transient * w.size)
         ww, bb, aa = w[s:], b[s:], a[s:]
         window = ww.size * dt
-        short = hist.status[i] != "diverged" and (ww.size < 16 or window * hist.first_mode_hz[i] < MIN_PERIODS)
-        if short or ww.size == 0:
+        diverged = hist.status[i] == "diverged" or not (np.isfinite(ww).all() and np.isfinite(bb).all()
+                                                         and np.isfinite(aa).all())
+        short = not diverged and (ww.size < 16 or window * hist.first_mode_hz[i] < MIN_PERIODS)
+        if short or diverged:
             for k in ("wr", "wp", "br", "bm", "bp", "ar", "f", "fb"):
                 out[k].append(math.nan)
-            out["cls"].append("too-short" if hist.status[i] != "diverged" else "diverged")
-            out["val"].append("ok")
+            out["cls"].append("diverged" if diverged else "too-short")
+            out["val"].append(DIVERGED_VALIDITY if diverged else "ok")
             continue
         out["wr"].append(rms(ww))
         out["wp"].append(float(np.abs(ww).max()))
@@ -199,32 +223,29 @@ def lco_metrics(hist: TimeHistories, transient: float = 0.5) -> LCOMetrics:
         out["f"].append(dominant_frequency(ww, dt))
         out["fb"].append(dominant_frequency(bb, dt))
         out["val"].append(validity(out["wp"][-1], out["bp"][-1], hist.thickness, hist.chord, hist.plate_theory))
-        if hist.status[i] == "diverged":
-            cls = "diverged"
+        q = max(ww.size // 4, 1)
+        r = [rms(ww[k * q:(k + 1) * q] - ww.mean()) for k in range(4)]
+        chaotic = math.isfinite(lam[i]) and lam[i] > max(2.0 * lam_err[i], CHAOS_FLOOR)
+        if out["wr"][-1] < 1e-4 or (r[3] < 0.7 * r[2] and r[2] < 0.7 * r[1]):
+            cls = "decayed"
+        elif r[3] > 1.4 * r[2] and r[2] > 1.4 * r[1]:
+            cls = "growing"
+        elif chaotic:
+            cls = "chaotic"
+        elif _peaks_cv(ww) < 0.05:
+            cls = "periodic"
+        elif math.isfinite(lam[i]) and abs(lam[i]) <= max(2.0 * lam_err[i], CHAOS_FLOOR) and \
+                _incommensurate(ww, dt):
+            cls = "quasi-periodic"
         else:
-            q = max(ww.size // 4, 1)
-            r = [rms(ww[k * q:(k + 1) * q] - ww.mean()) for k in range(4)]
-            chaotic = math.isfinite(lam[i]) and lam[i] > max(2.0 * lam_err[i], CHAOS_FLOOR)
-            if out["wr"][-1] < 1e-4 or (r[3] < 0.7 * r[2] and r[2] < 0.7 * r[1]):
-                cls = "decayed"
-            elif r[3] > 1.4 * r[2] and r[2] > 1.4 * r[1]:
-                cls = "growing"
-            elif chaotic:
-                cls = "chaotic"
-            elif _peaks_cv(ww) < 0.05:
-                cls = "periodic"
-            elif math.isfinite(lam[i]) and abs(lam[i]) <= max(2.0 * lam_err[i], CHAOS_FLOOR) and \
-                    _incommensurate(ww, dt):
-                cls = "quasi-periodic"
-            else:
-                cls = "quasi-periodic/chaotic"
+            cls = "quasi-periodic/chaotic"
         out["cls"].append(cls)
     arr = {k: np.array(v, dtype=float) for k, v in out.items() if k not in ("cls", "val")}
     return LCOMetrics(
         w_tip_rms_over_h=arr["wr"], w_tip_peak_over_h=arr["wp"], beta_rms_deg=arr["br"], beta_mean_deg=arr["bm"],
         beta_peak_deg=arr["bp"], accel_rms=arr["ar"], frequency_hz=arr["f"], beta_frequency_hz=arr["fb"],
         classification=out["cls"], validity=out["val"], lyapunov=np.asarray(lam, float),
-        lyapunov_error=np.asarray(lam_err, float),
+        lyapunov_error=np.asarray(lam_err, float), lyapunov_note=notes,
     )
 
 

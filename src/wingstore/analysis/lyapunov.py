@@ -37,10 +37,15 @@ from ..threads import one_blas_thread
 from . import engine
 
 __all__ = ["exponent_from_logs", "two_trajectory", "march_with_lyapunov", "CHAOS_FLOOR", "ROUND_STEPS",
-           "lyapunov_integrator"]
+           "MIN_ROUNDS", "lyapunov_integrator", "rounds_kept", "rounds_note"]
 
 #: steps between renormalisations of the twin
 ROUND_STEPS = 10
+#: fewest renormalisation rounds (after the discarded transient) an estimate needs: its standard error is the
+#: scatter of 8 block means, each block at least 4 rounds long (rounds are correlated over a few τ, so shorter
+#: blocks are not independent), and the scatter of fewer than 8 means is itself uncertain by more than
+#: 1/√(2·7) ≈ 27 %; with fewer rounds the exponent is NaN (``null``) and :func:`rounds_note` says why
+MIN_ROUNDS = 32
 #: an exponent below this [1/s] is not called chaotic whatever its uncertainty (a tenth of the slowest
 #: e-folding the 10 s records of the paper can show)
 CHAOS_FLOOR = 0.01
@@ -50,7 +55,8 @@ def exponent_from_logs(logs: np.ndarray, round_time, discard: float = 0.2, block
     """λ and its standard error from ``logs`` (rounds, ...) = ln(d/d0) per round of length ``round_time`` [s].
 
     ``round_time`` is a scalar or an array broadcasting against ``logs[0]``.  Rounds after the first
-    ``discard`` fraction are split into ``blocks`` blocks; NaN rounds (a run that ended) are skipped.
+    ``discard`` fraction are split into ``blocks`` blocks; NaN rounds (a run that ended) are skipped.  Where
+    fewer than :data:`MIN_ROUNDS` rounds remain (:func:`rounds_kept`), λ and its error are NaN.
     """
     import warnings
 
@@ -60,16 +66,31 @@ def exponent_from_logs(logs: np.ndarray, round_time, discard: float = 0.2, block
         return _exponent(logs, round_time, discard, blocks)
 
 
+def rounds_kept(logs: np.ndarray, discard: float = 0.2) -> np.ndarray:
+    """Rounds of ``logs`` (rounds, ...) an estimate uses: the finite ones after the first ``discard`` fraction."""
+    logs = np.asarray(logs, float)
+    return np.isfinite(logs[int(discard * logs.shape[0]):]).sum(axis=0)
+
+
+def rounds_note(kept: int) -> str | None:
+    """Why an exponent from ``kept`` rounds is ``null`` (``None`` when there are enough)."""
+    if kept >= MIN_ROUNDS:
+        return None
+    return (f"too few renormalisations: {int(kept)} after the transient, at least {MIN_ROUNDS} needed "
+            f"(8 blocks of 4 rounds of {ROUND_STEPS} steps for the standard error); run longer")
+
+
 def _exponent(logs, round_time, discard, blocks):
     start = int(discard * logs.shape[0])
     kept = logs[start:]
+    enough = rounds_kept(logs, discard) >= MIN_ROUNDS
     n = kept.shape[0]
     B = max(2, min(blocks, n // 4)) if n >= 8 else 1
     edges = np.linspace(0, n, B + 1).astype(int)
     est = np.array([np.nanmean(kept[a:b], axis=0) for a, b in zip(edges[:-1], edges[1:])]) / round_time
     lam = np.nanmean(kept, axis=0) / round_time
     err = np.nanstd(est, axis=0, ddof=1) / np.sqrt(B) if B > 1 else np.full_like(lam, np.inf)
-    return lam, err
+    return np.where(enough, lam, np.nan)[()], np.where(enough, err, np.nan)[()]
 
 
 def two_trajectory(step, x0: np.ndarray, *, d0: float, rounds: int, round_time: float, norm=np.linalg.norm,
@@ -117,7 +138,7 @@ def _energy_weights(glist, lay) -> np.ndarray:
 def march_with_lyapunov(p: engine.Problem, s: engine.State, glist, group_of, *, progress=None, stop=None):
     """March ``s`` whose cases C..2C-1 are twins of 0..C-1, renormalising every :data:`ROUND_STEPS` steps.
 
-    Returns (state, λ (C,), standard error (C,)) [1/s].
+    Returns (state, λ (C,), standard error (C,)) [1/s] and the rounds each estimate used (C,).
     """
     lay = glist[0].system.layout
     C = p.steps.size // 2
@@ -167,4 +188,4 @@ def march_with_lyapunov(p: engine.Problem, s: engine.State, glist, group_of, *, 
                 break
     used = ~np.all(np.isnan(logs), axis=1)
     lam, err = exponent_from_logs(logs[used], ROUND_STEPS * dt)
-    return s, lam, err
+    return s, lam, err, rounds_kept(logs[used])

@@ -23,15 +23,16 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Case, ConfigError, InitialCondition, Integrator, ModelConfig
+from ..config import (Case, ConfigError, InitialCondition, Integrator, ModelConfig, check_divergence_bound,
+                      check_value)
 from ..coupling import DiscreteSystem, discrete_system
 from ..model import AeroelasticModel, build_model
 from ..nonlinear import NonlinearForces, forces_of
+from ..sizes import memory_limit
 from ..threads import one_blas_thread
 from . import engine
 
@@ -68,6 +69,8 @@ class TimeHistories:
     final_state: np.ndarray | None = None  #: (cases, n) state at the end of each record
     lyapunov: np.ndarray | None = None  #: (cases,) largest Lyapunov exponent [1/s] (``wingstore.analysis.lyapunov``)
     lyapunov_error: np.ndarray | None = None  #: (cases,) its standard error [1/s]
+    lyapunov_rounds: np.ndarray | None = None  #: (cases,) renormalisations the estimate used (its minimum:
+    #: ``wingstore.analysis.lyapunov.MIN_ROUNDS``; fewer give NaN)
 
     def __len__(self) -> int:
         return len(self.cases)
@@ -117,13 +120,6 @@ def min_resolved_speed(model: AeroelasticModel) -> float:
     f = model.structure.natural_frequencies()[0]
     f4 = float(f[min(3, f.size - 1)])
     return STEPS_PER_PERIOD * model.wing.lattice.geometry.dx * f4
-
-
-def _memory_limit() -> int:
-    try:
-        return int(0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return 8 << 30
 
 
 def _gib(n: float) -> str:
@@ -207,9 +203,9 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
                 A[ci] = g.forces.spring_vector
     n_rec = int(steps.max()) // integrator.record_every + 1
     need = len(engine.CHANNELS) * 4 * C * n_rec + 8 * C * n * 4
-    if need > _memory_limit():
+    if need > memory_limit():
         raise ConfigError(f"duration: {C} case(s) x {n_rec} samples would need {_gib(need)} of records (limit "
-                          f"{_gib(_memory_limit())}, half this machine's memory); shorten duration, raise "
+                          f"{_gib(memory_limit())}, half this machine's memory); shorten duration, raise "
                           "record_every or split the batch")
     wing = glist[0].model.wing
     units = _units(glist, engine.LANES)
@@ -239,16 +235,21 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
     return p, engine.new_state(p, X0, F0, rec0), group_of
 
 
-def _validate(cases, duration: float) -> tuple:
+def _validate(cases, duration, config, integrator, lyapunov) -> tuple:
+    if isinstance(cases, (str, bytes, Case)) or not hasattr(cases, "__iter__"):
+        raise ConfigError(f"cases: expected an iterable of wingstore.config.Case, got {type(cases).__name__}")
     cases = tuple(cases)
     if not cases:
         raise ConfigError("cases: need at least one case")
     for c in cases:
         if not isinstance(c, Case):
             raise ConfigError(f"cases: expected wingstore.config.Case, got {type(c).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and 0 < duration <= 3600):
-        raise ConfigError(f"duration: must be a finite number of seconds in (0, 3600] (got {duration!r})")
-    return cases
+    duration = check_value("duration", duration, "float", 0, 3600, lo_open=True, why=" s")
+    config = check_value("config", config, "ModelConfig | None") or ModelConfig()
+    integrator = check_value("integrator", integrator, "Integrator | None") or Integrator()
+    check_value("lyapunov", lyapunov, "bool")
+    check_divergence_bound(integrator, config)
+    return cases, duration, config, integrator
 
 
 def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator | None = None,
@@ -272,13 +273,17 @@ def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator
     lyapunov
         Also estimate each case's largest Lyapunov exponent (``wingstore.analysis.lyapunov``).
     """
+    cases, duration, config, integrator = _validate(cases, duration, config, integrator, lyapunov)
+    for name, fun in (("progress", progress), ("stop", stop)):
+        if fun is not None and not (callable(fun) if name == "progress" else hasattr(fun, "is_set")):
+            raise ConfigError(f"{name}: expected {'a callable' if name == 'progress' else 'a threading.Event'} "
+                              f"or None, got {type(fun).__name__}")
     with one_blas_thread():
-        return _simulate(_validate(cases, duration), config or ModelConfig(), integrator or Integrator(), duration,
-                         progress, stop, lyapunov)
+        return _simulate(cases, config, integrator, duration, progress, stop, lyapunov)
 
 
 def _simulate(cases, config, integrator, duration, progress, stop, lyapunov) -> TimeHistories:
-    lam = err = None
+    lam = err = rounds = None
     if lyapunov:  # each case marched with a twin (cases C..2C-1), the step solved tightly
         from .lyapunov import lyapunov_integrator, march_with_lyapunov
 
@@ -287,20 +292,29 @@ def _simulate(cases, config, integrator, duration, progress, stop, lyapunov) -> 
         for g in glist:
             g.index += [ci + len(cases) for ci in g.index]
         p, s, group_of = _problem(cases + cases, glist, integrator, duration, config)
-        s, lam, err = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
+        s, lam, err, rounds = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
     else:
         glist = _groups(cases, config, integrator)
         p, s, group_of = _problem(cases, glist, integrator, duration, config)
         engine.march(p, s, progress=progress, stop=stop)
     if progress is not None:
         progress(1.0)
-    return _histories(cases, glist, group_of, p, s, integrator, config, lam, err)
+    return _histories(cases, glist, group_of, p, s, integrator, config, lam, err, rounds)
 
 
-def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=None) -> TimeHistories:
+def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=None, rounds=None) -> TimeHistories:
     C = len(cases)
     n_keep = s.last[:C] + 1
     rec = s.rec[:, :C]
+    # The samples are single precision: a state finite in double precision can still overflow a channel (or
+    # a bound set beyond every physical deflection let it grow so far).  A record ends before its first
+    # non-finite sample, whatever its length, and is then ``diverged`` like one the engine stopped.
+    diverged = s.status[:C].astype(bool).copy()
+    for ci in range(C):
+        bad = np.flatnonzero(~np.isfinite(rec[:, ci, :n_keep[ci]]).all(axis=0))
+        if bad.size:
+            n_keep[ci] = bad[0]
+            diverged[ci] = True
     times = [np.arange(n_keep[[i for i in g.index if i < C]].max()) * g.system.dt * integrator.record_every
              for g in glist]
     for a in (*times, rec):
@@ -316,10 +330,10 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
     return TimeHistories(
         cases=cases, model=config.model_name, integrator=integrator, time=t_list, tip_over_h=out["tip"],
         tip_rate_over_h=out["tip_rate"], beta_deg=out["beta"], beta_rate_deg=out["beta_rate"], accel=out["accel"],
-        status=["diverged" if s.status[ci] else "ok" for ci in range(C)],
+        status=["diverged" if diverged[ci] else "ok" for ci in range(C)],
         dt=np.array([glist[group_of[ci]].system.dt for ci in range(C)]), record_every=integrator.record_every,
         first_mode_hz=f1, thickness=config.plate.thickness, chord=config.planform.root_chord, plate_theory=config.plate.theory, work=s.work[:C].copy(),
-        final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err,
+        final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err, lyapunov_rounds=rounds,
     )
 
 

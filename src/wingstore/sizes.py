@@ -1,0 +1,166 @@
+"""Measured cost model of the two builds whose size a configuration chooses.
+
+The vortex lattice's eigen-decomposition (``wingstore.aero.rom.lattice_eigen``: a dense generalised
+eigenproblem with left and right eigenvectors, plus the static solves of the ROM's corrections) grows
+with the number of vortices n = km(km+1)/2 + km·wake_rows; the plate's transverse modes
+(``wingstore.structure.plate.plate_modes``: the Argyris assembly and the shift-invert eigensolve) grow
+with the mesh divisions n (n² triangles).  :func:`lattice_estimate` and :func:`plate_estimate` give the
+CPU time and the peak memory of each from power laws fitted to measurements, and
+``wingstore.config.Lattice`` / ``Plate`` refuse a size whose estimate exceeds :data:`MAX_BUILD_SECONDS`
+or :func:`memory_limit`, printing the estimate.
+
+How it was measured (:func:`measure_build`): each size in a fresh process, one BLAS thread (as the
+model is built, ``wingstore.threads``), after a warm-up build of a tiny size; CPU time of the process
+(``time.process_time``, insensitive to other processes' share of the cores) and the increase of its
+peak resident set (``ru_maxrss``) over the warm-up's.  Machine: 2-core x86-64 VM shared with other
+jobs, NumPy/SciPy with OpenBLAS.  Data (``docs/validation.md``, reliability):
+
+=========================  ==========  ===========  ==================
+lattice (km, wake rows)    vortices n  CPU [s]      peak increase [MB]
+=========================  ==========  ===========  ==================
+(10, 30)                   355         0.778        13.4
+(12, 35)                   498         1.99         28.2
+(15, 35) (the paper's)     645         5.05         44.5
+(18, 40)                   891         13.6         84.8
+(20, 45)                   1110        29.1         130.4
+=========================  ==========  ===========  ==================
+
+Fit (least squares in log-log): time t = 5.16e-9 n^3.197 s (an O(n³) eigensolver whose rate falls a
+little as the matrices leave the cache), memory m = 107 n² bytes (about thirteen dense n x n arrays:
+A, B, their QZ copies, real and complex eigenvector matrices, the static solves); every point within
+9 % of the fit.
+
+==============  ==========  ==================
+mesh divisions  CPU [s]     peak increase [MB]
+==============  ==========  ==================
+20              1.05        31.1
+30              2.33        75.0
+40              4.07        132.5
+50              6.21        212.5
+60              9.90        320.7
+80              18.4        611.9
+==============  ==========  ==================
+
+Fit: t = 2.11e-3 n^2.059 s, m = 5.16e4 n^2.134 bytes (n² elements, the sparse factor's fill growing a
+little faster); every point within 7 %.  The 80-division mesh's 0.61 GB is the measured peak increase
+(the old fixed cap said 1.5 GB).  Other machines differ in speed (the time estimate is this machine's
+CPU time), much less in memory.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+__all__ = ["Estimate", "lattice_estimate", "plate_estimate", "memory_limit", "MAX_BUILD_SECONDS",
+           "measure_build"]
+
+#: most CPU time [s] one build may be estimated to take.  A build is disk-cached after its first use, but
+#: one of more than an hour is almost certainly a mistake (the paper's lattice takes 5 s, its plate 2 s),
+#: and beyond it the fits above are extrapolated by more than a factor ~3 in size
+MAX_BUILD_SECONDS = 3600.0
+
+#: (coefficient, exponent) of the fits in the module docstring: seconds and bytes against n
+LATTICE_SECONDS = (5.161e-9, 3.197)
+LATTICE_BYTES = (107.0, 2.0)
+PLATE_SECONDS = (2.113e-3, 2.059)
+PLATE_BYTES = (5.162e4, 2.134)
+
+
+def memory_limit() -> int:
+    """Half this machine's physical memory [bytes] (8 GiB where it cannot be read)."""
+    try:
+        return int(0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return 8 << 30
+
+
+def _duration(s: float) -> str:
+    if s < 90:
+        return f"{s:.2g} s"
+    if s < 3600:
+        return f"{s / 60:.2g} min"
+    return f"{s / 3600:.2g} h"
+
+
+@dataclass(frozen=True, kw_only=True)
+class Estimate:
+    """A build's estimated CPU time [s] and peak memory [bytes] (module docstring: the fits)."""
+
+    what: str  #: e.g. "8820 vortices"
+    seconds: float
+    bytes: float
+
+    def __str__(self) -> str:
+        return f"{self.what}: about {_duration(self.seconds)} of CPU and {self.bytes / 2**30:.2g} GiB"
+
+    def refusal(self) -> str | None:
+        """Why the build is refused (the estimate beyond :data:`MAX_BUILD_SECONDS` or :func:`memory_limit`)."""
+        if self.seconds > MAX_BUILD_SECONDS:
+            return f"{self} (estimated from measurements, wingstore.sizes); at most {_duration(MAX_BUILD_SECONDS)}"
+        if self.bytes > memory_limit():
+            return (f"{self} (estimated from measurements, wingstore.sizes); at most "
+                    f"{memory_limit() / 2**30:.3g} GiB, half this machine's memory")
+        return None
+
+
+def _power(fit, n) -> float:
+    return fit[0] * float(n) ** fit[1]
+
+
+def lattice_estimate(n_vortices: int) -> Estimate:
+    """Cost of the lattice of ``n_vortices`` vortices: its kernel, eigen-decomposition and static solves."""
+    return Estimate(what=f"{n_vortices} vortices", seconds=_power(LATTICE_SECONDS, n_vortices),
+                    bytes=_power(LATTICE_BYTES, n_vortices))
+
+
+def plate_estimate(mesh_divisions: int) -> Estimate:
+    """Cost of the plate's modes on the ``mesh_divisions``-division mesh (assembly and eigensolve)."""
+    return Estimate(what=f"a {mesh_divisions}-division plate mesh ({mesh_divisions ** 2} triangles)",
+                    seconds=_power(PLATE_SECONDS, mesh_divisions), bytes=_power(PLATE_BYTES, mesh_divisions))
+
+
+def measure_build(kind: str, *size: int) -> dict:
+    """Measure one build in this process as the fits were: ``("lattice", km, wake_rows)`` or
+    ``("plate", mesh_divisions)``.  Returns ``cpu_seconds`` and ``peak_bytes`` (the increase of the peak
+    resident set over a warm-up build of a tiny size; run it in a fresh process)."""
+    import resource
+    import time
+
+    from .config import Lattice, Planform, Plate
+    from .threads import one_blas_thread
+
+    def peak() -> int:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+    if kind == "lattice":
+        from .aero.lattice import delta_lattice, vortex_lattice
+        from .aero.rom import lattice_eigen
+
+        def build(km, wake_rows):
+            lat = vortex_lattice(delta_lattice(Planform(), Lattice(km=km, wake_rows=wake_rows)))
+            lattice_eigen(lat)
+            lat.static_rate  # noqa: B018 - the ROM's static solves, part of the wing build
+        warm = (3, 2)
+    elif kind == "plate":
+        from .structure.plate import plate_modes
+
+        def build(n):
+            plate_modes(Planform(), Plate(mesh_divisions=n))
+        warm = (4,)
+    else:
+        raise ValueError(f"kind: 'lattice' or 'plate' (got {kind!r})")
+    with one_blas_thread():
+        build(*warm)
+        base = peak()
+        t = time.process_time()
+        build(*size)
+        t = time.process_time() - t
+    return {"kind": kind, "size": list(size), "cpu_seconds": t, "peak_bytes": peak() - base}
+
+
+if __name__ == "__main__":  # pragma: no cover - the measurement behind the fits, one size per process
+    import json
+    import sys
+
+    print(json.dumps(measure_build(sys.argv[1], *map(int, sys.argv[2:]))))
