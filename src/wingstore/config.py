@@ -4,8 +4,11 @@ Every physical parameter of the paper's model (Tang & Dowell 2006; ``docs/model.
 says where the paper is silent and what was chosen) lives in one of these
 dataclasses, with the paper's value as the default.  Each class validates itself
 on construction and raises :class:`ConfigError` naming the offending parameter,
-so that bad input fails early with a one-line message: every number must be
-finite, and sizes that would exhaust the machine are refused with the reason.
+so that bad input fails early with a one-line message: every field must be of
+its annotated type (a bool is not a number, 30.5 is not an integer: :func:`check_value`,
+the one validation of the package, also used by the analysis entry points), every
+number finite, and a lattice or mesh whose measured cost model (``wingstore.sizes``)
+exceeds an hour of CPU or half the machine's memory is refused with the estimate.
 
 Three named models are presets of the ``[plate]``/``[rom]`` keys (:data:`MODELS`):
 ``paper`` — the method as published (in-plane truncation to mxy = 200 modes, the
