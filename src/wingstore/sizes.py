@@ -12,7 +12,8 @@ or :func:`memory_limit`, printing the estimate.
 How it was measured (:func:`measure_build`): each size in a fresh process, one BLAS thread (as the
 model is built, ``wingstore.threads``), after a warm-up build of a tiny size; CPU time of the process
 (``time.process_time``, insensitive to other processes' share of the cores) and the increase of its
-peak resident set (``ru_maxrss``) over the warm-up's.  Machine: 2-core x86-64 VM shared with other
+peak resident set over the warm-up's (processes started from a shell; :func:`measure_build` resets the
+peak after the warm-up, since after ``exec`` ``ru_maxrss`` starts at the parent's size).  Machine: 2-core x86-64 VM shared with other
 jobs, NumPy/SciPy with OpenBLAS.  Data (``docs/validation.md``, reliability):
 
 =========================  ==========  ===========  ==================
@@ -130,8 +131,24 @@ def measure_build(kind: str, *size: int) -> dict:
     from .config import Lattice, Planform, Plate
     from .threads import one_blas_thread
 
+    def status(key: str) -> int:
+        with open("/proc/self/status") as f:
+            return next(int(line.split()[1]) * 1024 for line in f if line.startswith(key + ":"))
+
+    def reset_peak() -> int:
+        """The resident set now, with the peak reset to it (Linux; elsewhere the peak since the start)."""
+        try:
+            with open("/proc/self/clear_refs", "w") as f:
+                f.write("5")  # resets VmHWM: a process's ru_maxrss starts at its parent's size after exec
+            return status("VmHWM")
+        except OSError:  # pragma: no cover - not Linux
+            return peak()
+
     def peak() -> int:
-        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+        try:
+            return status("VmHWM")
+        except OSError:  # pragma: no cover - not Linux
+            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
     if kind == "lattice":
         from .aero.lattice import delta_lattice, vortex_lattice
@@ -152,7 +169,7 @@ def measure_build(kind: str, *size: int) -> dict:
         raise ValueError(f"kind: 'lattice' or 'plate' (got {kind!r})")
     with one_blas_thread():
         build(*warm)
-        base = peak()
+        base = reset_peak()
         t = time.process_time()
         build(*size)
         t = time.process_time() - t
