@@ -108,8 +108,8 @@ def test_the_divergence_bound_is_bounded_by_the_chord(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_reported_example_is_diverged_even_with_an_unbounded_limit(monkeypatch):
-    """The reported case (wing alone, 100 m/s, linear plate, 2 s) with the chord bound switched off: the
+def test_an_overflowing_record_is_diverged_even_with_an_unbounded_limit(monkeypatch):
+    """The wing alone at 100 m/s (5 Uf), linear plate, 2 s, with the chord bound switched off: the
     records overflow single precision, and the run is ``diverged`` with finite records and no metric."""
     from wingstore.analysis import simulate as sim
     from wingstore.analysis.lco import lco_metrics
