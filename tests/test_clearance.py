@@ -221,6 +221,13 @@ def test_allowable_gap_homogeneity_equals_gap_sampling(tmp_path):
     # the store resting against the gap edge chatters: its rms moves by ~1e-3 relative with the rounding of
     # the march (batch width, Newton path), so a sample that close to a grid gap may fall either side
     near = np.array([np.sum(np.abs(crit / x - 1) < 2e-3) for x in grid])
+    # and a chattering record of 2 s whose last quarters happen to grow by the 1.4 ratios of the "growing" class
+    # (counted as exceeding every limit) is the same rounding-level event: at most a few of the 384 grid runs
+    runs = grd.runs
+    growing = runs["classification"].values == "growing"
+    assert growing.sum() <= 3
+    gi = runs["grid_index"].values
+    near = near + np.array([np.sum(growing & (gi == k)) for k in range(len(grid))])
     assert np.all(np.abs(direct - scaled) * 48 <= near + 1e-9), (direct, scaled, near)
     assert ((direct > 0) & (direct < 1)).sum() >= 3  # the comparison is not trivial
 
