@@ -475,6 +475,29 @@ def reproduce(out_dir, quick, workers, quiet):
                f"{summary['timings']['total_s']:.0f} s)")
 
 
+@cli.command("import-nastran")
+@click.argument("deck", type=click.Path(dir_okay=False))
+@click.option("--modes", "modes_file", type=click.Path(dir_okay=False), required=True,
+              help="The modes: an F06 with REAL EIGENVECTOR tables (OP2 is not read).")
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
+              help="The neutral modal NetCDF file to write.")
+@click.option("--subcase", type=click.IntRange(min=0), default=None, help="Subcase of the eigenvectors (default: the first).")
+@json_option
+def import_nastran_cmd(deck, modes_file, out_file, subcase, as_json):
+    """Import a Nastran deck (BDF) and its modes (F06) into a neutral modal NetCDF file (docs/nastran.md)."""
+    from .nastran.modal import import_nastran, printed_box_agreement, write_modal
+
+    t0 = time.perf_counter()
+    ac = import_nastran(deck, modes_file, subcase=subcase)
+    t_read = time.perf_counter() - t0
+    write_modal(ac, out_file)
+    agree = printed_box_agreement(ac)
+    _emit({"points": len(ac.point_id), "modes": ac.n_modes, "frequencies_hz": [float(f) for f in ac.frequency_hz],
+           "panels": len(ac.panel_id), "boxes": len(ac.box_id), "splines": list(ac.spline_kind),
+           "boxes_without_spline": int((ac.box_spline == 0).sum()), "symxz": ac.symxz,
+           "spline_vs_printed_box_motion": agree, "read_s": round(t_read, 3), "saved": out_file}, as_json)
+
+
 def _fail(message: str, code: int = 2) -> None:
     click.echo(f"error: {message}", err=True)
     sys.exit(code)

@@ -18,6 +18,8 @@ AERO/AEROS  ACSID, REFC, RHOREF (AERO), REFB/REFS (AEROS), SYMXZ, SYMXY
 CONM2     point masses with offsets and inertias; PARAM,WTMASS applied
 CELAS1/CELAS2 (+PELAS)   scalar springs (for freeplay)
 FLUTTER/FLFACT/MKAERO1/MKAERO2   the deck's flutter points
+TABDMP1   modal damping table (used where the case control selects it with SDAMPING)
+PARAM     kept as text (WTMASS scales the CONM2 masses)
 ========  =====================================================================
 """
 
@@ -150,6 +152,7 @@ class Deck:
     sol: str
     files: tuple[str, ...]
     mass_cards: tuple[str, ...]
+    tabdmp1: dict
 
     @property
     def aero_frame(self) -> Frame:
@@ -499,12 +502,27 @@ def interpret(bulk: BulkData) -> Deck:
         for i in range(1, c.n_fields() + 1, 2):
             mk.append((c.real(i, "MI"), c.real(i + 1, "KI")))
 
+    tabdmp1 = {}
+    for tid, c in _unique(bulk.get("TABDMP1"), 1, "TID", "TABDMP1").items():
+        kind = c.str(2, "TYPE", "G")
+        if kind not in ("G", "CRIT", "Q"):
+            raise c.error(f"field 2 (TYPE) {kind!r} is not G, CRIT or Q")
+        xy, i = [], 9
+        while c.raw(i) != "ENDT":
+            if i > c.n_fields():
+                raise c.error("the table must end with ENDT")
+            xy.append((c.real(i, f"f{(i - 7) // 2}"), c.real(i + 1, f"g{(i - 7) // 2}")))
+            i += 2
+        if not xy:
+            raise c.error("the table is empty")
+        tabdmp1[tid] = (kind, np.array(xy))
+
     case, sol = _case_control(bulk.case_control)
     return Deck(grid_ids=ids, positions=positions, grid_cd=cd, frames=dict(res.frames), caero=caero,
                 splines=tuple(splines), acsid=acsid, refc=refc, refb=refb, refs=refs, rhoref=rhoref,
                 symxz=symxz, symxy=symxy, conm2=tuple(conm2), springs=springs, flutter=flutter,
                 mkaero=tuple(mk), params=params, case_control=case, sol=sol, files=bulk.files,
-                mass_cards=other_mass + rho_mats)
+                mass_cards=other_mass + rho_mats, tabdmp1=tabdmp1)
 
 
 def _usage(card: Card, i: int) -> str:
