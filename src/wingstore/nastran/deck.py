@@ -588,7 +588,7 @@ class PanelGeometry:
 
     def fractions(self, xb):
         """(span fraction, chord fraction, normal distance [m]) of a basic point."""
-        x, y, z = self.local(xb)
+        x, y, z = np.moveaxis(self.local(xb), -1, 0)
         s = y / self.y4
         xle = s * self.x4
         ch = self.c1 + s * (self.c4 - self.c1)
