@@ -13,7 +13,8 @@ leading segment lies on the box's quarter-chord line and whose trailing segment 
 box's quarter-chord line (a quarter of the last box's chord behind the trailing edge); the
 collocation point is at the box's three-quarter chord, mid-span. Behind each strip a wake of rings of
 graded length (fine at the trailing edge) carries the trailing ring's strength delayed by the
-convection time to its middle, Γ_w(ξ) = Γ_TE exp(-iωξ/U), out to ``wake_length``, closed by a
+convection time to its middle, Γ_w(ξ) = Γ_TE exp(-iω(ξ + Δx/2)/U) with ξ from the trailing ring's
+trailing segment and Δx the last box's chord (:data:`TE_LAG`), out to ``wake_length``, closed by a
 horseshoe to infinity. All in the
 aerodynamic frame (x along the flow), each panel's wake in its own plane. SYMXZ = 1 adds the mirror
 image about y = 0 with the circulation that gives the same lift (SYMXZ = -1: opposite lift).
@@ -96,13 +97,15 @@ class RingLattice:
     xi: np.ndarray          #: (n_w,) wake-ring mid distances [m]
     xi_end: float
     te_box: np.ndarray      #: (n_strips,) trailing box of each strip
+    te_lag: np.ndarray      #: (n_strips,) extra convection distance of the shed vorticity [m]
 
     def aic(self, k: float) -> np.ndarray:
         """Normal-velocity influence matrix at reduced frequency k (complex, (n, n))."""
         w = 2.0 * k / self.refc
         A = self.A_bound.astype(complex)
         ph = np.exp(-1j * w * self.xi)
-        A[:, self.te_box] += self.W_wake @ ph + self.W_tail * np.exp(-1j * w * self.xi_end)
+        lag = np.exp(-1j * w * self.te_lag)[None, :]
+        A[:, self.te_box] += (self.W_wake @ ph + self.W_tail * np.exp(-1j * w * self.xi_end)) * lag
         return A
 
 
@@ -115,6 +118,14 @@ def wake_edges(refc: float, first: float, step: float, length: float, growth: fl
         edges.append(x)
         h = min(h * growth, step)
     return np.array(edges)
+
+
+#: Delay of the shed vorticity beyond its distance from the trailing ring's trailing segment, in last-box chords.
+#: The project's discrete-time lattice (wingstore.aero.lattice, eq 24) puts a wake vortex at TE + (r + 1/4)Δx
+#: with the bound-circulation change of the half step r + 1/2: its delay exceeds its distance from the trailing
+#: edge by Δx/4, i.e. from the trailing segment (at TE + Δx/4) by Δx/2. The harmonic wake takes the same delay;
+#: without it the 2-D plunge lift is 10 % off Theodorsen at k = 0.2 with 8 boxes a chord (3 % with it).
+TE_LAG = 0.5
 
 
 def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_step: float | None = None,
@@ -132,7 +143,8 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                        wake_length or 25.0 * ac.refc)
     n_w = len(edges) - 1
     ex = np.array([1.0, 0.0, 0.0])
-    rings, colloc, quarter, centre, normal, eys, ly, area, upstream, te_box, wake_q, tail_q = ([] for _ in range(12))
+    rings, colloc, quarter, centre, normal, eys, ly, area, upstream, te_box, wake_q, tail_q, te_lag = (
+        [] for _ in range(13))
     start = 0
     for e, ns, nc in zip(ac.panel_id, ac.panel_nspan, ac.panel_nchord):
         sel = np.flatnonzero(ac.box_panel == e)
@@ -159,6 +171,8 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                 area.append(0.5 * float(np.linalg.norm(np.cross(d1, d2))))
                 upstream.append(start + s * nc + c - 1 if c > 0 else -1)
             te_box.append(start + s * nc + nc - 1)
+            c_last = 0.5 * float(np.linalg.norm(cor[s, -1, 1] - cor[s, -1, 0]) + np.linalg.norm(cor[s, -1, 2] - cor[s, -1, 3]))
+            te_lag.append(TE_LAG * c_last)
             ti, to = rings[-1][3], rings[-1][2]
             steps = edges
             wake_q.append([[ti + a * ex, to + a * ex, to + b * ex, ti + b * ex] for a, b in zip(steps[:-1], steps[1:])])
@@ -190,7 +204,8 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
     return RingLattice(refc=ac.refc, symxz=ac.symxz, colloc=colloc, normal=normal, ey=np.array(eys),
                        quarter=np.array(quarter), centre=np.array(centre), ly=np.array(ly), area=np.array(area),
                        upstream=np.array(upstream), A_bound=A_bound, W_wake=W, W_tail=W_tail,
-                       xi=0.5 * (edges[:-1] + edges[1:]), xi_end=float(edges[-1]), te_box=np.array(te_box))
+                       xi=0.5 * (edges[:-1] + edges[1:]), xi_end=float(edges[-1]), te_box=np.array(te_box),
+                       te_lag=np.array(te_lag))
 
 
 def _box_modes(ac: ImportedAircraft, lat: RingLattice):
@@ -215,6 +230,7 @@ def gaf(ac: ImportedAircraft, lat: RingLattice, k: float) -> np.ndarray:
     up = np.where(lat.upstream >= 0, lat.upstream, 0)
     g_up = np.where((lat.upstream >= 0)[:, None], g[up], 0.0)
     f_kj = 2.0 * (g - g_up) * lat.ly[:, None]         # force / q at the quarter chord
-    f_un = 2.0 * 1j * w * g * lat.area[:, None]       # force / q at the centre
+    # the potential jump over the box: the previous ring's strength on its first quarter, its own on the rest
+    f_un = 2.0 * 1j * w * (0.75 * g + 0.25 * g_up) * lat.area[:, None]  # force / q at the centre
     h_qc = h + d_qc[:, None] * s
     return h_qc.T @ f_kj + h.T @ f_un
