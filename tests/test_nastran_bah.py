@@ -166,3 +166,26 @@ def test_cli_refuses_a_bad_deck_in_one_line_and_writes_nothing(tmp_path, capsys)
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and not out.exists()
     assert err.count("\n") == 0 and "bad.bdf:2: GRID: field 4 (X2) 'X' is not a real number" in err
+
+
+def test_cli_refuses_a_flutter_card_the_deck_does_not_have(tmp_path, capsys):
+    from wingstore.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["import-nastran", str(DECK), "--modes", str(MODES), "--out", str(tmp_path / "a.nc"), "--flutter", "7"])
+    err = capsys.readouterr().err.strip()
+    assert e.value.code == 2 and err.count("\n") == 0 and "FLUTTER 7 is not in the deck (FLUTTER cards: [501])" in err
+
+
+@pytest.mark.slow
+def test_cli_runs_the_decks_mach_02_flutter_card_on_the_same_models_modes(tmp_path, capsys):
+    """bah_plane.bdf (FLUTTER 502: PK, M = 0.2, 30-450 m/s) is the same model as the modes run's deck (its INCLUDEd
+    structure, aerodynamics and splines are identical files): its modes come from that run's F06."""
+    from wingstore.cli import main
+
+    main(["import-nastran", str(BAH / "bah_plane.bdf"), "--modes", str(MODES), "--out", str(tmp_path / "a.nc"),
+          "--flutter", "502", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert "not matched" in out["flutter_note"]
+    (c,) = out["flutter"][0]["crossings"]
+    assert c["mode"] == 4 and abs(c["speed_m_s"] / 394.0 - 1) < 0.05

@@ -482,8 +482,10 @@ def reproduce(out_dir, quick, workers, quiet):
 @click.option("--out", "out_file", type=click.Path(dir_okay=False), required=True,
               help="The neutral modal NetCDF file to write.")
 @click.option("--subcase", type=click.IntRange(min=0), default=None, help="Subcase of the eigenvectors (default: the first).")
+@click.option("--flutter", "flutter_sid", type=int, default=None,
+              help="Also run this FLUTTER card of the deck (PK) on the vortex lattice of its panels.")
 @json_option
-def import_nastran_cmd(deck, modes_file, out_file, subcase, as_json):
+def import_nastran_cmd(deck, modes_file, out_file, subcase, flutter_sid, as_json):
     """Import a Nastran deck (BDF) and its modes (F06) into a neutral modal NetCDF file (docs/nastran.md)."""
     from .nastran.modal import import_nastran, printed_box_agreement, write_modal
 
@@ -492,10 +494,22 @@ def import_nastran_cmd(deck, modes_file, out_file, subcase, as_json):
     t_read = time.perf_counter() - t0
     write_modal(ac, out_file)
     agree = printed_box_agreement(ac)
-    _emit({"points": len(ac.point_id), "modes": ac.n_modes, "frequencies_hz": [float(f) for f in ac.frequency_hz],
+    out = {"points": len(ac.point_id), "modes": ac.n_modes, "frequencies_hz": [float(f) for f in ac.frequency_hz],
            "panels": len(ac.panel_id), "boxes": len(ac.box_id), "splines": list(ac.spline_kind),
            "boxes_without_spline": int((ac.box_spline == 0).sum()), "symxz": ac.symxz,
-           "spline_vs_printed_box_motion": agree, "read_s": round(t_read, 3), "saved": out_file}, as_json)
+           "spline_vs_printed_box_motion": agree, "read_s": round(t_read, 3), "saved": out_file}
+    if flutter_sid is not None:
+        from .nastran.pk import deck_flutter
+
+        fl = deck_flutter(ac, flutter_sid)
+        out["flutter_note"] = fl["note"]
+        out["flutter"] = [{"density_kg_m3": rho, "crossings": [{"speed_m_s": v, "frequency_hz": f, "mode": int(ac.mode[r])}
+                                                                 for v, f, r in cr]}
+                          for rho, cr in zip(fl["densities"], fl["crossings"])]
+        if as_json:
+            out["vg"] = [{"velocity_m_s": res.velocity, "damping_g": res.damping, "frequency_hz": res.frequency}
+                         for res in fl["results"]]
+    _emit(out, as_json)
 
 
 def _fail(message: str, code: int = 2) -> None:

@@ -20,7 +20,7 @@ import numpy as np
 from .modal import ImportedAircraft
 from .vlm import RingLattice, gaf
 
-__all__ = ["PKResult", "gaf_table", "pk_sweep", "flutter_crossings"]
+__all__ = ["PKResult", "gaf_table", "pk_sweep", "flutter_crossings", "deck_flutter"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -117,3 +117,36 @@ def flutter_crossings(res: PKResult, g_clear: float = 1e-3) -> list[tuple[float,
             out.append((float(res.velocity[i] + s * (res.velocity[i + 1] - res.velocity[i])),
                         float(f[i] + s * (f[i + 1] - f[i])), r))
     return sorted(out)
+
+
+def deck_flutter(ac: ImportedAircraft, sid: int, lat: RingLattice | None = None) -> dict:
+    """Run a FLUTTER card of the deck (PK): every density ratio (times RHOREF) over its velocities.
+
+    Nastran's PK points need not be matched: the lattice is incompressible, so the card's Mach numbers are not
+    used (the result says so); a negative FLFACT velocity (Nastran's request to print eigenvectors) counts as its
+    magnitude. Returns ``{"densities": [...], "results": [PKResult ...], "crossings": [...], "note": str}``.
+    """
+    import json
+
+    from .bdf import NastranError
+    from .vlm import ring_lattice
+
+    cards = json.loads(ac.attrs.get("flutter_cards_json", "{}"))
+    if str(sid) not in cards:
+        raise NastranError(f"{ac.attrs.get('source_deck', 'deck')}: FLUTTER {sid} is not in the deck "
+                           f"(FLUTTER cards: {sorted(int(k) for k in cards)})")
+    card = cards[str(sid)]
+    if card["method"] not in ("PK", "PKNL"):
+        raise NastranError(f"FLUTTER {sid}: METHOD {card['method']}: only PK (and PKNL) points are run")
+    lat = lat or ring_lattice(ac)
+    v = np.unique(np.abs(np.array(card["velocity"], dtype=float)))
+    out = {"densities": [], "results": [], "crossings": []}
+    for ratio in card["density_ratio"]:
+        rho = float(ratio) * ac.rhoref
+        res = pk_sweep(ac, lat, v, rho)
+        out["densities"].append(rho)
+        out["results"].append(res)
+        out["crossings"].append(flutter_crossings(res))
+    out["note"] = (f"Mach numbers {card['mach']} of FLUTTER {sid} not matched: the vortex lattice is incompressible "
+                   "(velocities run as given)")
+    return out
