@@ -189,3 +189,45 @@ def test_cli_runs_the_decks_mach_02_flutter_card_on_the_same_models_modes(tmp_pa
     assert "not matched" in out["flutter_note"]
     (c,) = out["flutter"][0]["crossings"]
     assert c["mode"] == 4 and abs(c["speed_m_s"] / 394.0 - 1) < 0.05
+
+
+def _write_msc_h5(path, f06):
+    """The BAH modes written in MSC's HDF5 layout (the tables an MSC run writes with MDLPRM,HDF5)."""
+    import h5py
+
+    shapes = f06.mode_shapes()
+    tab = f06.eigenvalue_table()
+    vdt = np.dtype([(c, "<i8" if c in ("ID", "DOMAIN_ID") else "<f8") for c in
+                    ("ID", "X", "Y", "Z", "RX", "RY", "RZ", "DOMAIN_ID")])
+    rows = []
+    for d, s in enumerate(shapes, start=1):
+        for pid, v in zip(s.point_ids, s.values):
+            rows.append((pid, *v, d))
+    ddt = np.dtype([("ID", "<i8"), ("SUBCASE", "<i8"), ("STEP", "<i8"), ("ANALYSIS", "<i8"),
+                    ("TIME_FREQ_EIGR", "<f8"), ("EIGI", "<f8"), ("MODE", "<i8")])
+    doms = [(d, 1, 0, 2, tab.eigenvalue[d - 1], 0.0, s.mode) for d, s in enumerate(shapes, start=1)]
+    doms.append((99, 1, 0, 2, 0.0, 0.0, 0))
+    edt = np.dtype([("MODE", "<i8"), ("ORDER", "<i8"), ("EIGEN", "<f8"), ("OMEGA", "<f8"), ("FREQ", "<f8"),
+                    ("MASS", "<f8"), ("STIFF", "<f8"), ("DOMAIN_ID", "<i8")])
+    eig = [(m, m, e, r, c, g, k, 99) for m, e, r, c, g, k in zip(tab.mode, tab.eigenvalue, tab.radians, tab.cycles,
+                                                                  tab.generalized_mass, tab.generalized_stiffness)]
+    with h5py.File(path, "w") as f:
+        f.create_dataset("/NASTRAN/RESULT/NODAL/EIGENVECTOR", data=np.array(rows, dtype=vdt))
+        f.create_dataset("/NASTRAN/RESULT/DOMAINS", data=np.array(doms, dtype=ddt))
+        f.create_dataset("/NASTRAN/RESULT/SUMMARY/EIGENVALUE", data=np.array(eig, dtype=edt))
+
+
+def test_hdf5_modes_import_as_the_f06_ones(ac, tmp_path):
+    """MSC's HDF5 tables (written here in MSC's layout from the F06's numbers: no MSC HDF5 file of this model
+    is public) give the same aircraft as the F06."""
+    h5 = tmp_path / "bah.h5"
+    _write_msc_h5(h5, read_f06(MODES))
+    b = import_nastran(DECK, h5)
+    assert np.array_equal(b.mode_shape, ac.mode_shape) and np.array_equal(b.frequency_hz, ac.frequency_hz)
+    assert np.array_equal(b.box_motion_printed, ac.box_motion_printed, equal_nan=True)
+    with pytest.raises(NastranError, match=r"bah\.h5: no /NASTRAN/RESULT/DOMAINS"):
+        import h5py
+
+        with h5py.File(h5, "w") as f:
+            f.create_dataset("/NASTRAN/RESULT/NODAL/EIGENVECTOR", data=np.zeros(3))
+        import_nastran(DECK, h5)

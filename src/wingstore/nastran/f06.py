@@ -25,7 +25,7 @@ import numpy as np
 
 from .bdf import NastranError
 
-__all__ = ["F06", "EigenvalueTable", "ModeShape", "FlutterPoint", "read_f06"]
+__all__ = ["F06", "EigenvalueTable", "ModeShape", "FlutterPoint", "read_f06", "read_h5", "read_modes"]
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?"
 _EIGROW = re.compile(rf"^\s*(\d+)\s+(\d+)\s+({_NUM})\s+({_NUM})\s+({_NUM})\s+({_NUM})\s+({_NUM})\s*$")
@@ -260,3 +260,59 @@ def read_f06(path) -> F06:
                                     kfreq=a[:, 0], velocity=a[:, 2], damping=a[:, 3], frequency=a[:, 4],
                                     eigenvalue=a[:, 5] + 1j * a[:, 6]))
     return F06(path=label, eigenvalues=tuple(eig_tables), modes=modes, flutter=tuple(flutter))
+
+
+def read_h5(path) -> F06:
+    """Eigenvalues and eigenvectors from MSC Nastran's HDF5 output (``MDLPRM,HDF5``), as :class:`F06` tables.
+
+    Read: ``/NASTRAN/RESULT/SUMMARY/EIGENVALUE`` (MODE, ORDER, EIGEN, OMEGA, FREQ, MASS, STIFF, DOMAIN_ID),
+    ``/NASTRAN/RESULT/NODAL/EIGENVECTOR`` (ID, X, Y, Z, RX, RY, RZ, DOMAIN_ID; rows in each point's displacement
+    frame, as the F06 prints them) and ``/NASTRAN/RESULT/DOMAINS`` (ID, SUBCASE, MODE) to name each vector's
+    subcase and mode; the frequencies are those of SUMMARY/EIGENVALUE. No FLUTTER SUMMARY is read from HDF5.
+    """
+    import h5py
+
+    path = Path(path)
+    try:
+        f = h5py.File(path, "r")
+    except FileNotFoundError:
+        raise NastranError(f"{path}: not found") from None
+    except OSError as exc:
+        raise NastranError(f"{path}: not an HDF5 file ({exc})") from None
+    with f:
+        need = ("/NASTRAN/RESULT/DOMAINS", "/NASTRAN/RESULT/NODAL/EIGENVECTOR")
+        for n in need:
+            if n not in f:
+                raise NastranError(f"{path}: no {n} (write the modes with MDLPRM,HDF5 and DISP=ALL)")
+        dom = f["/NASTRAN/RESULT/DOMAINS"][()]
+        dmap = {int(d["ID"]): (int(d["SUBCASE"]), int(d["MODE"])) for d in dom}
+        vec = f["/NASTRAN/RESULT/NODAL/EIGENVECTOR"][()]
+        tabs = []
+        if "/NASTRAN/RESULT/SUMMARY/EIGENVALUE" in f:
+            ev = f["/NASTRAN/RESULT/SUMMARY/EIGENVALUE"][()]
+            for did in np.unique(ev["DOMAIN_ID"]):
+                e = ev[ev["DOMAIN_ID"] == did]
+                sc = dmap.get(int(did), (1, 0))[0]
+                tabs.append(EigenvalueTable(subcase=sc, label="HDF5 SUMMARY/EIGENVALUE", mode=e["MODE"].astype(int),
+                                            eigenvalue=e["EIGEN"].astype(float), radians=e["OMEGA"].astype(float),
+                                            cycles=e["FREQ"].astype(float), generalized_mass=e["MASS"].astype(float),
+                                            generalized_stiffness=e["STIFF"].astype(float), line=0))
+    modes: dict[int, dict[int, ModeShape]] = {}
+    for did in np.unique(vec["DOMAIN_ID"]):
+        if int(did) not in dmap:
+            raise NastranError(f"{path}: EIGENVECTOR rows of domain {int(did)} have no /NASTRAN/RESULT/DOMAINS entry")
+        sc, mode = dmap[int(did)]
+        rows = vec[vec["DOMAIN_ID"] == did]
+        vals = np.column_stack([rows[c].astype(float) for c in ("X", "Y", "Z", "RX", "RY", "RZ")])
+        ids = rows["ID"].astype(int)
+        if len(np.unique(ids)) != len(ids):
+            raise NastranError(f"{path}: eigenvector {mode} of subcase {sc} holds a point twice")
+        # the frequencies come from SUMMARY/EIGENVALUE (the import matches the modes to it by number)
+        modes.setdefault(sc, {})[mode] = ModeShape(subcase=sc, mode=mode, eigenvalue=np.nan, cycles=np.nan, point_ids=ids,
+                                                   point_types=np.full(len(ids), "G"), values=vals, line=0)
+    return F06(path=str(path), eigenvalues=tuple(tabs), modes=modes, flutter=())
+
+
+def read_modes(path) -> F06:
+    """The modes file by its kind: ``.h5``/``.hdf5`` through :func:`read_h5`, anything else as an F06."""
+    return read_h5(path) if Path(path).suffix.lower() in (".h5", ".hdf5") else read_f06(path)

@@ -20,7 +20,7 @@ import numpy as np
 from .aero import box_layouts
 from .bdf import NastranError, read_bdf
 from .deck import Deck
-from .f06 import read_f06
+from .f06 import read_modes
 from .splines import box_motion
 
 __all__ = ["ImportedAircraft", "import_nastran", "modal_dataset", "write_modal", "read_modal",
@@ -113,7 +113,8 @@ def import_nastran(deck_path, modes_path, *, subcase: int | None = None) -> Impo
     deck_path : path
         The BDF (its INCLUDEs relative to it).
     modes_path : path
-        An F06 with REAL EIGENVALUES and REAL EIGENVECTOR tables (an OP2 is refused with a pointer).
+        An F06 with REAL EIGENVALUES and REAL EIGENVECTOR tables, or MSC's HDF5 output (``.h5``); an OP2 is
+        refused with a pointer.
     subcase : int, optional
         The subcase whose eigenvectors are used (default: the first that has them).
 
@@ -123,7 +124,7 @@ def import_nastran(deck_path, modes_path, *, subcase: int | None = None) -> Impo
         One line naming the file, line and card (or table) that cannot be read.
     """
     deck = read_bdf(deck_path)
-    f06 = read_f06(modes_path)
+    f06 = read_modes(modes_path)
     shapes = f06.mode_shapes(subcase)
     sc = shapes[0].subcase
     table = f06.eigenvalue_table(sc if any(t.subcase == sc for t in f06.eigenvalues) else None)
