@@ -21,7 +21,7 @@ __all__ = ["BoxLayout", "box_layout", "box_layouts"]
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class BoxLayout:
-    """The boxes of one panel: ids (nspan, nchord), corners (nspan+1, nchord+1, 3) and centres (nspan, nchord, 3), basic [m]."""
+    """The boxes of one panel: ids (nspan, nchord), corners (nspan+1, nchord+1, 3), centres (nspan, nchord, 3) [m]."""
 
     eid: int
     igid: int

@@ -30,7 +30,7 @@ import re
 
 import numpy as np
 
-from .bdf import BulkData, Card, NastranError
+from .bdf import BulkData, Card
 from .frames import BASIC, Frame, frame_from_points
 
 __all__ = ["Deck", "interpret", "Caero1", "Spline", "Conm2", "Spring", "Flutter"]
@@ -93,7 +93,7 @@ class Spline:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Conm2:
-    """A CONM2: mass [kg] at ``grid``, its centre ``offset`` from the grid (basic) [m], inertia about the centre (basic) [kg m²]."""
+    """A CONM2: mass [kg] at ``grid``, centre ``offset`` from the grid [m], inertia about the centre [kg m²] (basic)."""
 
     eid: int
     grid: int

@@ -308,7 +308,8 @@ def read_h5(path) -> F06:
         if len(np.unique(ids)) != len(ids):
             raise NastranError(f"{path}: eigenvector {mode} of subcase {sc} holds a point twice")
         # the frequencies come from SUMMARY/EIGENVALUE (the import matches the modes to it by number)
-        modes.setdefault(sc, {})[mode] = ModeShape(subcase=sc, mode=mode, eigenvalue=np.nan, cycles=np.nan, point_ids=ids,
+        modes.setdefault(sc, {})[mode] = ModeShape(subcase=sc, mode=mode, eigenvalue=np.nan, cycles=np.nan,
+                                                   point_ids=ids,
                                                    point_types=np.full(len(ids), "G"), values=vals, line=0)
     return F06(path=str(path), eigenvalues=tuple(tabs), modes=modes, flutter=())
 

@@ -64,7 +64,7 @@ BASIC = Frame(cid=0, kind="R", origin=np.zeros(3), axes=np.eye(3))
 
 
 def frame_from_points(cid: int, kind: str, a, b, c) -> Frame | None:
-    """The frame with origin ``a``, z axis toward ``b`` and ``c`` in the x-z plane (basic points); None if degenerate."""
+    """The frame with origin ``a``, z axis toward ``b``, ``c`` in its x-z plane (basic points); None if degenerate."""
     a, b, c = (np.asarray(v, dtype=float) for v in (a, b, c))
     ez = b - a
     nz = np.linalg.norm(ez)

@@ -132,14 +132,15 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                  wake_length: float | None = None) -> RingLattice:
     """Build the lattice on every panel of an imported aircraft (in its aerodynamic frame).
 
-    The wake rings start at ``wake_first`` (default REFC/100) and grow by 15 % a ring to ``wake_step``
-    (default REFC/4), out to ``wake_length`` (default 25 REFC), then a horseshoe to infinity
-    (docs/nastran.md gives the convergence with these three lengths).
+    The wake rings start at ``wake_first`` (default REFC/200) and grow by 15 % a ring to ``wake_step``
+    (default REFC/8), out to ``wake_length`` (default 25 REFC), then a horseshoe to infinity. On the BAH
+    model the flutter speed moves 0.01 % when the first two are halved and 0.02 % when the wake is twice as
+    long (docs/validation.md).
     """
     A = ac.aero_axes
     o = ac.aero_origin
     to_a = lambda x: (x - o) @ A  # noqa: E731
-    edges = wake_edges(ac.refc, wake_first or 0.01 * ac.refc, wake_step or 0.25 * ac.refc,
+    edges = wake_edges(ac.refc, wake_first or ac.refc / 200.0, wake_step or ac.refc / 8.0,
                        wake_length or 25.0 * ac.refc)
     n_w = len(edges) - 1
     ex = np.array([1.0, 0.0, 0.0])
@@ -171,7 +172,8 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                 area.append(0.5 * float(np.linalg.norm(np.cross(d1, d2))))
                 upstream.append(start + s * nc + c - 1 if c > 0 else -1)
             te_box.append(start + s * nc + nc - 1)
-            c_last = 0.5 * float(np.linalg.norm(cor[s, -1, 1] - cor[s, -1, 0]) + np.linalg.norm(cor[s, -1, 2] - cor[s, -1, 3]))
+            last = cor[s, -1]
+            c_last = 0.5 * float(np.linalg.norm(last[1] - last[0]) + np.linalg.norm(last[2] - last[3]))
             te_lag.append(TE_LAG * c_last)
             ti, to = rings[-1][3], rings[-1][2]
             steps = edges
