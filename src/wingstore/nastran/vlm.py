@@ -35,7 +35,7 @@ import numpy as np
 
 from .modal import ImportedAircraft
 
-__all__ = ["RingLattice", "ring_lattice", "segment_velocity", "gaf"]
+__all__ = ["RingLattice", "ring_lattice", "wake_edges", "segment_velocity", "gaf", "TE_LAG"]
 
 
 def segment_velocity(p: np.ndarray, a: np.ndarray, b: np.ndarray, core: float = 1e-9) -> np.ndarray:
@@ -109,7 +109,7 @@ class RingLattice:
         return A
 
 
-def wake_edges(refc: float, first: float, step: float, length: float, growth: float = 1.15) -> np.ndarray:
+def wake_edges(first: float, step: float, length: float, growth: float = 1.15) -> np.ndarray:
     """Wake-ring edges behind the trailing ring [m]: from ``first`` growing by ``growth`` up to ``step``, out to
     ``length`` (the near wake is graded: piecewise-constant rings misplace the shed vorticity by half a ring)."""
     edges, x, h = [0.0], 0.0, first
@@ -140,7 +140,7 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
     A = ac.aero_axes
     o = ac.aero_origin
     to_a = lambda x: (x - o) @ A  # noqa: E731
-    edges = wake_edges(ac.refc, wake_first or ac.refc / 200.0, wake_step or ac.refc / 8.0,
+    edges = wake_edges(wake_first or ac.refc / 200.0, wake_step or ac.refc / 8.0,
                        wake_length or 25.0 * ac.refc)
     n_w = len(edges) - 1
     ex = np.array([1.0, 0.0, 0.0])
