@@ -8,6 +8,12 @@ aerodynamics of the configured ROM.  Everything is memoised on its (frozen,
 hashable) inputs, and the wing and each von Kármán factor are also kept in the
 content-hash disk cache of ``wingstore.cache``, so the ``paper`` and ``converged``
 models share one wing.
+
+The build is bit-reproducible: the same inputs give the same bits whether or not a
+cache entry existed, so a sweep resumed after the cache was lost cannot mix two
+builds.  Its eigen-solves start from a fixed vector (ARPACK's default start is
+random) and every build runs on one BLAS thread (:func:`wingstore.threads.one_blas_thread`:
+LAPACK rounds differently with other thread counts).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from .geometry import accelerometer_point, tip_point
 from .structure.plate import PlateModes, plate_modes
 from .structure.store import WingStoreStructure, wing_store_structure
 from .structure.vonkarman import CubicPlateForce, von_karman_force
+from .threads import one_blas_thread
 
 __all__ = ["WingModel", "AeroelasticModel", "build_wing", "build_model", "plate_force", "large_deflection",
            "aero_state_space"]
@@ -70,16 +77,22 @@ def _build_wing(key: ModelConfig) -> WingModel:
     if wing is not None:
         return wing
     wing = _assemble_wing(key)
-    # part of what the cache saves: every process then works with the same bits (the
-    # solves behind the ROM's static and rate corrections round differently with the
-    # BLAS thread count, and a chaotic LCO amplifies 1e-16 into 1e-8)
-    if wing.lattice.geometry.alpha < 1.0:  # with alpha = 1, A + B is singular (the ROM refuses it)
-        _ = wing.lattice.static_inverse, wing.lattice.static_rate
     cache.store(digest, wing)
     return wing
 
 
 def _assemble_wing(key: ModelConfig) -> WingModel:
+    """The wing of ``key``, built on one BLAS thread (the same bits in every process)."""
+    with one_blas_thread():
+        wing = _assemble(key)
+        # part of what the cache saves: the solves behind the ROM's static and rate corrections (a chaotic
+        # LCO amplifies 1e-16 into 1e-8)
+        if wing.lattice.geometry.alpha < 1.0:  # with alpha = 1, A + B is singular (the ROM refuses it)
+            _ = wing.lattice.static_inverse, wing.lattice.static_rate
+    return wing
+
+
+def _assemble(key: ModelConfig) -> WingModel:
     t0 = time.perf_counter()
     modes = plate_modes(key.planform, key.plate)
     geom = delta_lattice(key.planform, key.lattice)
@@ -121,7 +134,8 @@ def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
     f = cache.load(digest, CubicPlateForce)
     if f is None:
         t = time.perf_counter()
-        f = von_karman_force(wing.modes, plate)
+        with one_blas_thread():
+            f = von_karman_force(wing.modes, plate)
         log.info("von Kármán condensation (%s) in %.2f s", f.condensation, time.perf_counter() - t)
         cache.store(digest, f)
     return f
@@ -136,7 +150,8 @@ def large_deflection(wing: WingModel):
     rom = cache.load(digest, LargeDeflectionROM)
     if rom is None:
         t = time.perf_counter()
-        rom = large_deflection_model(wing.modes)
+        with one_blas_thread():
+            rom = large_deflection_model(wing.modes)
         log.info("large-deflection plate model in %.2f s", time.perf_counter() - t)
         cache.store(digest, rom)
     return rom

@@ -7,7 +7,10 @@ first complete in memory, then written to a temporary file beside the target
 applies, as for any file the user creates), flushed to disk and renamed over the
 target.  A kill at any moment leaves either the old file or the new one, never part of
 one; a full disk or a read-only directory is an :class:`OutputError` with a one-line
-message and nothing half-written.  A temporary left by a killed process is removed by
+message and nothing half-written.  Nothing is written through a link: the temporary is
+created with ``O_EXCL | O_NOFOLLOW``, and a target that is a symbolic link or not a
+regular file (a FIFO, a device, a directory) is refused in one line rather than
+replaced or followed.  A temporary left by a killed process is removed by
 :func:`clean_debris` the next time wingstore writes into that directory — only its own
 temporaries, and only those of processes that are no longer running.
 """
@@ -17,12 +20,16 @@ from __future__ import annotations
 import io
 import os
 import secrets
+import stat
 from pathlib import Path
 
 __all__ = ["OutputError", "atomic_write", "atomic_write_text", "save_figure", "clean_debris", "check_writable",
-           "TMP_PREFIX"]
+           "refuse_link", "TMP_PREFIX", "NOFOLLOW"]
 
 TMP_PREFIX = ".wingstore-tmp-"
+
+#: flags that keep ``os.open`` from following a link or leaking the descriptor into child processes
+NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 
 
 class OutputError(RuntimeError):
@@ -37,17 +44,39 @@ def _tmp_path(directory: Path) -> Path:
     return directory / f"{TMP_PREFIX}{os.getpid()}-{secrets.token_hex(6)}.part"
 
 
-def atomic_write(path, data: bytes | bytearray | memoryview, *, what: str = "") -> Path:
-    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename); returns the path."""
+def refuse_link(path, *, what: str, error=None) -> None:
+    """Raise ``error`` (default :class:`OutputError`) when ``path`` exists as a symbolic link or as anything but a
+    regular file: wingstore never writes through, or over, such an entry."""
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise (error or OutputError)(f"{what}: cannot inspect {path} ({_reason(exc)})") from None
+    if stat.S_ISLNK(st.st_mode):
+        raise (error or OutputError)(f"{what}: {path} is a symbolic link; refusing to write through it "
+                                     "(remove it or choose another path)")
+    if not stat.S_ISREG(st.st_mode):
+        raise (error or OutputError)(f"{what}: {path} is not a regular file; refusing to write over it")
+
+
+def atomic_write(path, data: bytes | bytearray | memoryview, *, what: str = "", mode: int = 0o666) -> Path:
+    """Write ``data`` to ``path`` atomically (temporary file + fsync + rename); returns the path.
+
+    ``mode`` is the new file's permissions before the umask (0o600 for private files).  A ``path`` that is a
+    symbolic link or not a regular file is an :class:`OutputError`.
+    """
     path = Path(path)
     label = what or str(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{label}: cannot create {path.parent} ({_reason(exc)})") from None
+    refuse_link(path, what=label)
     tmp = _tmp_path(path.parent)
     try:
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | NOFOLLOW, mode)
     except OSError as exc:
         raise OutputError(f"{label}: cannot write into {path.parent} ({_reason(exc)})") from None
     try:
@@ -121,13 +150,15 @@ def check_writable(path, *, what: str, directory: bool = False) -> Path:
     target = path if directory else path.parent
     if not directory and path.is_dir():
         raise OutputError(f"{what}: {path} is a directory")
+    if not directory:
+        refuse_link(path, what=what)
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputError(f"{what}: cannot create {target} ({_reason(exc)})") from None
     probe = _tmp_path(target)
     try:
-        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        fd = os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL | NOFOLLOW, 0o666)
         os.close(fd)
         probe.unlink()
     except OSError as exc:

@@ -694,12 +694,13 @@ def mesh_modes(basis, plate: Plate, length_scale: float, fixed_transverse, n_mod
     """
     from scipy.sparse.linalg import eigsh
 
-    from .plate import bending_matrices
+    from .plate import arpack_start, bending_matrices
 
     K, M, _ = bending_matrices(basis.mesh, plate.poisson)
     c = float(length_scale)
     free = basis.complement_dofs(np.asarray(fixed_transverse, int))
-    lam, vec = eigsh(K[free][:, free], k=n_modes, M=M[free][:, free], sigma=-1e-3, which="LM")
+    lam, vec = eigsh(K[free][:, free], k=n_modes, M=M[free][:, free], sigma=-1e-3, which="LM",
+                     v0=arpack_start(free.size))
     o = np.argsort(lam)
     lam, vec = lam[o], vec[:, o]
     vec = vec / np.sqrt(np.einsum("ik,ik->k", vec, M[free][:, free] @ vec))[None, :]

@@ -28,7 +28,7 @@ from skfem.helpers import dd, ddot, eye, trace
 from ..config import Planform, Plate
 from ..geometry import PlateMesh, plate_mesh
 
-__all__ = ["PlateModes", "plate_modes", "probe_matrices", "bending_matrices"]
+__all__ = ["PlateModes", "plate_modes", "arpack_start", "probe_matrices", "bending_matrices"]
 
 log = logging.getLogger(__name__)
 
@@ -108,20 +108,12 @@ class PlateModes:
     eigenvalues_scaled: np.ndarray  #: λ̃ = ω² ρ h c⁴ / D
     stiffness: sp.csr_matrix  #: physical K on free DOFs' full space [N/m]
     mass: sp.csr_matrix  #: physical M [kg]
-    basis: Basis  #: not pickled (scikit-fem elements hold lambdas); rebuilt from ``mesh`` on first use
 
-    def __getstate__(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "basis"}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-
-    def __getattr__(self, name: str):
-        if name == "basis" and "mesh" in self.__dict__:
-            basis = argyris_basis(skfem_mesh(self.mesh))
-            object.__setattr__(self, "basis", basis)
-            return basis
-        raise AttributeError(name)
+    @cached_property
+    def basis(self) -> Basis:
+        """The Argyris basis on :attr:`mesh` (kept from the solve; rebuilt from the mesh's arrays when the modes
+        come from the model cache, which stores data only)."""
+        return argyris_basis(skfem_mesh(self.mesh))
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -142,6 +134,16 @@ class PlateModes:
         """ψ_k at the tip (c, c), shape (n_modes,)."""
         c = self.planform.root_chord
         return self.evaluate(np.array([[c], [c]]))[0][0]
+
+
+def arpack_start(n: int) -> np.ndarray:
+    """ARPACK's starting vector: fixed, so that every solve of the same matrices gives the same bits.
+
+    ARPACK's default start is random, and the converged vectors then differ in their last bits from one
+    build to the next (and with them a flutter speed's 11th digit); any fixed vector with components along
+    every mode does.
+    """
+    return np.random.default_rng(20060301).uniform(0.5, 1.5, n)
 
 
 def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) -> PlateModes:
@@ -169,7 +171,7 @@ def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) ->
     free = basis.complement_dofs(fixed)
     kf = k_s[free][:, free]
     mf = m_s[free][:, free]
-    lam, vec = eigsh(kf, k=n_modes, M=mf, sigma=-1e-3, which="LM")
+    lam, vec = eigsh(kf, k=n_modes, M=mf, sigma=-1e-3, which="LM", v0=arpack_start(kf.shape[0]))
     order = np.argsort(lam)
     lam, vec = lam[order], vec[:, order]
     c = planform.root_chord
@@ -186,7 +188,7 @@ def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) ->
     for arr in (full, lam):
         arr.setflags(write=False)
     omega = np.sqrt(np.maximum(lam, 0.0) * D / (m * c**4))
-    return PlateModes(
+    modes = PlateModes(
         plate=plate,
         planform=planform,
         mesh=pm,
@@ -195,5 +197,6 @@ def plate_modes(planform: Planform, plate: Plate, n_modes: int | None = None) ->
         eigenvalues_scaled=lam,
         stiffness=(D / c**2) * k_s,
         mass=(m * c**2) * m_s,
-        basis=basis,
     )
+    modes.__dict__["basis"] = basis  # the solve's own basis (the cached_property's value)
+    return modes

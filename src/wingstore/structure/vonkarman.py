@@ -32,7 +32,7 @@ from skfem.helpers import dot
 
 from ..config import Plate
 from ..forcelaws import PlateLaw, add_plate_force, add_plate_jacobian, force_work, jacobian_work, plate_law
-from .plate import INTORDER, PlateModes
+from .plate import INTORDER, PlateModes, arpack_start
 
 __all__ = ["membrane_condensation", "CubicPlateForce", "von_karman_force", "membrane_eigen", "truncation_family"]
 
@@ -147,7 +147,8 @@ def membrane_eigen(K: sp.spmatrix, ub: Basis, free: np.ndarray, n: int):
 
     M = mass.assemble(ub)
     n = min(n, free.size - 2)
-    lam, vec = eigsh(K[free][:, free], k=n, M=M[free][:, free], sigma=-1e-6, which="LM")
+    lam, vec = eigsh(K[free][:, free], k=n, M=M[free][:, free], sigma=-1e-6, which="LM",
+                     v0=arpack_start(free.size))
     return lam, vec
 
 
