@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from wingstore import cache
 from wingstore.config import ModelConfig, Plate
 from wingstore.model import _wing_key
@@ -29,7 +31,7 @@ def test_second_process_loads_from_disk(tmp_path):
             "t=time.perf_counter(); w=build_wing(); f=plate_force(w, Plate()); "
             "print(time.perf_counter()-t, f.factor.shape[0])")
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert len(list(tmp_path.glob("*.pkl"))) == 2  # the wing and its (paper) von Karman factor
+    assert len(list(tmp_path.glob("*.npz"))) == 2  # the wing and its (paper) von Karman factor
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     t1, r1 = first.stdout.split()
     t2, r2 = second.stdout.split()
@@ -41,10 +43,13 @@ def test_second_process_loads_from_disk(tmp_path):
 def test_corrupt_entry_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("WINGSTORE_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("WINGSTORE_CACHE", "on")
-    (tmp_path / "abc.pkl").write_bytes(b"not a pickle")
+    from wingstore.structure.vonkarman import CubicPlateForce
+
+    (tmp_path / "abc.npz").write_bytes(b"not an archive")
     assert cache.load("abc") is None
-    cache.store("abc", {"x": 1})
-    assert cache.load("abc") == {"x": 1}
+    f = CubicPlateForce(factor=np.ones((1, 2, 2)), condensation="exact", in_plane_modes=None)
+    cache.store("abc", f)
+    np.testing.assert_array_equal(cache.load("abc", CubicPlateForce).factor, f.factor)
     t = time.perf_counter()
     assert cache.load("missing") is None
     assert time.perf_counter() - t < 0.1

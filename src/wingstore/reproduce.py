@@ -97,9 +97,9 @@ def plan(quick: bool = False) -> Plan:
 
 
 def _bar(total: int, desc: str, enabled: bool):
-    from tqdm import tqdm
+    from .io.terminal import progress_bar
 
-    return tqdm(total=total, desc=desc, disable=not enabled, leave=False)
+    return progress_bar(total, desc, enabled)
 
 
 def _progress(bar):
