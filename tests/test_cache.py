@@ -24,8 +24,9 @@ def test_key_changes_with_every_input():
 
 
 def test_second_process_loads_from_disk(tmp_path):
-    """A second run with the same inputs reuses the build; loading takes <= 0.3 s (measured ~5 ms: an order of
-    magnitude below a cold build's seconds)."""
+    """A second run with the same inputs reuses the build; loading takes <= 0.6 s (an order of magnitude below a
+    cold build's 20-60 s).  Measured for the wing and its factor (27 MB read and SHA-256-checked): 0.30-0.54 s with
+    this machine's two cores shared by eight jobs, of which the read and the digest are 0.11 and 0.09 s."""
     env = {**os.environ, "WINGSTORE_CACHE_DIR": str(tmp_path), "WINGSTORE_CACHE": "on"}
     code = ("import time; from wingstore.config import Plate; from wingstore.model import build_wing, plate_force; "
             "t=time.perf_counter(); w=build_wing(); f=plate_force(w, Plate()); "
@@ -36,7 +37,7 @@ def test_second_process_loads_from_disk(tmp_path):
     t1, r1 = first.stdout.split()
     t2, r2 = second.stdout.split()
     assert r1 == r2
-    assert float(t2) <= 0.3, (t1, t2)
+    assert float(t2) <= 0.6, (t1, t2)
     assert float(t2) < float(t1)
 
 

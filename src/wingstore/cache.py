@@ -5,7 +5,9 @@ cached object depends on (as JSON), so a changed input — or a new version of t
 code — builds anew, and the same inputs load the stored object (plate modes, lattice
 and its eigen-decomposition, a von Kármán factor or a large-deflection model).
 
-Format.  An entry ``KEY.npz`` is a NumPy archive read with ``allow_pickle=False``: its
+Format.  An entry ``KEY.npz`` is an uncompressed NumPy archive (``numpy.load`` reads it
+with ``allow_pickle=False``; wingstore reads it as views of one buffer, refusing object
+dtypes, the one way an ``.npy`` member holds a pickle): its
 arrays, and ``header``, a UTF-8 JSON document (stored as bytes) that holds the key,
 the SHA-256 of the tree and of every array (name, dtype, shape and bytes) and the
 *tree*: the cached object's dataclass fields as plain values, arrays by name, sparse
@@ -116,21 +118,26 @@ def cache_key(kind: str, obj) -> str:
 
 # --- the schema: dataclasses <-> a JSON tree and named arrays ---------------------------------------
 
-@functools.lru_cache(maxsize=1)
-def _classes() -> dict[str, type]:
+_MODULES = dict(reversed(spec.split(":")) for spec in CLASSES)
+
+
+@functools.lru_cache(maxsize=None)
+def _class(name: str) -> type | None:
+    """The class an entry may name ``name`` (one of :data:`CLASSES` or a configuration dataclass), or ``None``.
+
+    Only the module of that class is imported (loading a wing must not import the large-deflection model).
+    """
     from . import config
 
-    out = {}
-    for spec in CLASSES:
-        module, name = spec.split(":")
-        out[name] = getattr(importlib.import_module(module), name)
-    for name in dir(config):
-        cls = getattr(config, name)
-        if isinstance(cls, type) and dataclasses.is_dataclass(cls) and cls.__module__ == config.__name__:
-            out[name] = cls
-    return out
+    if name in _MODULES:
+        return getattr(importlib.import_module(_MODULES[name]), name)
+    cls = getattr(config, name, None)
+    if isinstance(cls, type) and dataclasses.is_dataclass(cls) and cls.__module__ == config.__name__:
+        return cls
+    return None
 
 
+@functools.lru_cache(maxsize=None)
 def _cached_names(cls: type) -> list[str]:
     """The ``cached_property`` attributes of ``cls`` (values kept on the instance once computed)."""
     return sorted(n for k in cls.__mro__ for n, v in vars(k).items() if isinstance(v, cached_property))
@@ -177,7 +184,7 @@ class _Encoder:
                 raise TypeError("dict keys must be strings")
             return {"dict": {k: self.node(x) for k, x in v.items()}}
         cls = type(v)
-        if dataclasses.is_dataclass(v) and _classes().get(cls.__name__) is cls:
+        if dataclasses.is_dataclass(v) and _class(cls.__name__) is cls:
             fields = {f.name: self.node(getattr(v, f.name)) for f in dataclasses.fields(cls) if f.init}
             cached = {n: self.node(v.__dict__[n]) for n in _cached_names(cls)
                       if n not in fields and _is_array(v.__dict__.get(n))}
@@ -265,7 +272,7 @@ class _Decoder:
         raise CacheEntryError(f"an unknown node {str(n)[:60]!r}")
 
     def instance(self, n):
-        cls = _classes().get(n["class"]) if isinstance(n["class"], str) else None
+        cls = _class(n["class"]) if isinstance(n["class"], str) else None
         if cls is None:
             raise CacheEntryError(f"names a class that cannot be cached ({str(n['class'])[:60]!r})")
         fields, cached = n["fields"], n["cached"]
@@ -291,11 +298,79 @@ class _Decoder:
         return obj
 
 
-def decode(data: bytes, key: str, expected: type | None = None):
+class _BufferFile(io.RawIOBase):
+    """A read-only file over a buffer, without copying it (``io.BytesIO`` copies)."""
+
+    def __init__(self, data):
+        self.view = memoryview(data).cast("B")
+        self.pos = 0
+
+    def readable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        self.pos = max(0, (0, self.pos, len(self.view))[whence] + offset)
+        return self.pos
+
+    def tell(self) -> int:
+        return self.pos
+
+    def read(self, n: int = -1) -> bytes:
+        end = len(self.view) if n is None or n < 0 else min(len(self.view), self.pos + n)
+        out = bytes(self.view[self.pos:end])
+        self.pos = max(self.pos, end)
+        return out
+
+
+def _npz_arrays(data: bytes | bytearray) -> dict[str, np.ndarray]:
+    """The arrays of an uncompressed ``.npz`` in ``data``, as views of it (no copies).
+
+    The zip directory locates each member; its ``.npy`` header (``numpy.lib.format``, parsed as a literal) gives
+    dtype and shape, and the array is the member's raw bytes.  Object dtypes — the one way an ``.npy`` holds a
+    pickle — are refused, as ``numpy.load(..., allow_pickle=False)`` refuses them.  Contents are checked by the
+    entry's SHA-256 digest, not the zip's CRC-32.
+    """
+    fmt = np.lib.format
+    out = {}
+    with zipfile.ZipFile(_BufferFile(data)) as zf:
+        infos = zf.infolist()
+    for info in infos:
+        name = info.filename
+        if info.compress_type != zipfile.ZIP_STORED or not name.endswith(".npy") or name[:-4] in out:
+            raise ValueError(f"member {name[:40]!r} is not a stored .npy array")
+        off = info.header_offset
+        local = bytes(data[off:off + 30])
+        if len(local) < 30 or local[:4] != b"PK\x03\x04":
+            raise ValueError(f"member {name[:40]!r} has no local header")
+        start = off + 30 + int.from_bytes(local[26:28], "little") + int.from_bytes(local[28:30], "little")
+        end = start + info.file_size
+        if end > len(data):
+            raise ValueError(f"member {name[:40]!r} is truncated")
+        head = io.BytesIO(bytes(data[start:min(end, start + 65536 + 16)]))  # the .npy header: at most 64 KiB
+        version = fmt.read_magic(head)
+        if version == (1, 0):
+            shape, fortran, dtype = fmt.read_array_header_1_0(head)
+        elif version == (2, 0):
+            shape, fortran, dtype = fmt.read_array_header_2_0(head)
+        else:
+            raise ValueError(f"member {name[:40]!r} has .npy version {version}")
+        if dtype.hasobject:
+            raise ValueError(f"member {name[:40]!r} is an object array (a pickle)")
+        count = math.prod(shape)
+        if start + head.tell() + count * dtype.itemsize != end:
+            raise ValueError(f"member {name[:40]!r} does not hold its {shape} {dtype} array")
+        a = np.frombuffer(data, dtype=dtype, count=count, offset=start + head.tell())
+        out[name[:-4]] = a.reshape(shape, order="F" if fortran else "C")
+    return out
+
+
+def decode(data: bytes | bytearray, key: str, expected: type | None = None):
     """The object of an entry's bytes, checked: format, key, digests, schema and type (:class:`CacheEntryError`)."""
     try:
-        with np.load(io.BytesIO(data), allow_pickle=False) as z:
-            arrays = {name: z[name] for name in z.files}
+        arrays = _npz_arrays(data)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         raise CacheEntryError(f"damaged, or not a NumPy archive without pickles ({str(exc).splitlines()[0][:120]})") \
             from None
@@ -381,13 +456,16 @@ def _read_entry(path: Path) -> bytes | None:
             raise CacheEntryError(f"belongs to another user (uid {st.st_uid})")
         if st.st_mode & 0o022:
             raise CacheEntryError("is writable by other users")
-        chunks = []
-        while True:
-            b = os.read(fd, 1 << 24)
-            if not b:
-                break
-            chunks.append(b)
-        return b"".join(chunks)
+        data = np.empty(st.st_size, np.uint8)  # writable (the arrays, views of it, are writable as built)
+        view, n = memoryview(data), 0
+        while n < st.st_size:
+            k = os.readv(fd, [view[n:]])
+            if k == 0:
+                raise CacheEntryError("shorter than its size (being truncated?)")
+            n += k
+        if os.read(fd, 1):
+            raise CacheEntryError("longer than its size (being written?)")
+        return data
     finally:
         os.close(fd)
 
