@@ -278,8 +278,8 @@ def test_two_sweeps_into_one_directory(tmp_path):
 
 
 def test_resume_with_the_cache_off_recomputes_nothing(tmp_path):
-    """Batch names come from the study's inputs only: with the model cache off (a fresh model build, whose flutter
-    speed differs in its last bits), a rerun of a finished sweep finds every batch and rewrites none."""
+    """Batch names come from the study's inputs only, and the build is bit-reproducible: with the model cache off
+    (a fresh model build), a rerun of a finished sweep finds every batch, verified, and rewrites none."""
     case = tmp_path / "c.toml"
     case.write_text(CASE.replace("speeds = [15.0, 28.0]", "speed_ratios = [0.6, 1.1]"))
     out = tmp_path / "out"

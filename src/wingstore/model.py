@@ -161,11 +161,13 @@ def large_deflection(wing: WingModel):
 def aero_state_space(wing: WingModel, rom: ROM | None) -> AeroStateSpace:
     """The configured eigenmode ROM of ``wing``'s lattice, or the whole lattice for ``rom=None`` (memoised)."""
     if rom is None:
-        return full_state_space(wing.lattice)
+        with one_blas_thread():
+            return full_state_space(wing.lattice)
     if rom.correction != "none" and wing.lattice.geometry.alpha >= 1.0:
         raise ConfigError("alpha: the ROM's corrections need alpha < 1 (with alpha = 1 the steady wake "
                           "problem (A + B) is singular); use [rom] correction = 'none' or the full lattice")
-    return reduced_state_space(wing.lattice, wing.eigen, rom.n_modes, correction=rom.correction)
+    with one_blas_thread():  # the same bits whoever asks first (a flutter solve, a march, the CLI's aero)
+        return reduced_state_space(wing.lattice, wing.eigen, rom.n_modes, correction=rom.correction)
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -215,5 +217,6 @@ def build_model(config: ModelConfig | None = None) -> AeroelasticModel:
 @lru_cache(maxsize=64)
 def _build_model(config: ModelConfig) -> AeroelasticModel:
     wing = build_wing(config)
-    structure = wing_store_structure(wing.modes, config.planform, config.store)
+    with one_blas_thread():
+        structure = wing_store_structure(wing.modes, config.planform, config.store)
     return AeroelasticModel(config=config, wing=wing, structure=structure)

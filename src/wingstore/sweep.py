@@ -24,8 +24,8 @@ Nothing lost, nothing mixed, nothing computed twice:
   speed computed.
 * **Batch identity from inputs only.**  A batch is ``OUT/batches/batch-KKKKK-HASH.nc``
   with HASH the digest of the study and the batch number — never of a computed
-  number (a flutter speed's last bits differ between builds), so a rerun with the
-  model cache off or fresh finds every finished batch.
+  number, so a rerun with the model cache off or fresh finds every finished batch
+  (and, the model build being bit-reproducible (``wingstore.model``), verifies it).
 * **Trusted only when checked.**  A batch file counts as done only if it opens,
   names this study, holds every column, its stored case columns (case number, store
   span, gap, speeds, flutter speed, initial condition) equal the expanded rows it
