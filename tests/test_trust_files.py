@@ -171,7 +171,8 @@ def test_wing_round_trips_bit_for_bit(wing):
     data = cache.encode("kw", wing)
     t = time.perf_counter()
     back = cache.decode(data, "kw", WingModel)
-    assert time.perf_counter() - t < 0.5  # measured 20-60 ms for ~60 MB; a cold build takes 20 s
+    assert time.perf_counter() - t < 0.5  # measured 0.10 s for the 27 MB entry, most of it the SHA-256, with this
+    # machine's 2 cores shared by 8 jobs; a cold build takes 20-60 s
     assert cache.array_digest(back) == cache.array_digest(wing)
     assert back.config == wing.config
     np.testing.assert_array_equal(back.lattice.static_rate, wing.lattice.static_rate)

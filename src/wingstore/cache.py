@@ -163,6 +163,8 @@ class _Encoder:
 
         if v is None or isinstance(v, (bool, str)):
             return v
+        if isinstance(v, np.bool_):
+            return bool(v)
         if isinstance(v, (int, np.integer)) and not isinstance(v, np.bool_):
             return int(v)
         if isinstance(v, (float, np.floating)):
@@ -171,8 +173,7 @@ class _Encoder:
         if isinstance(v, np.ndarray):
             return {"array": self.array(v)}
         if sp.issparse(v):
-            m = sp.csr_matrix(v)
-            m.sort_indices()
+            m = sp.csr_matrix(v)  # the same arrays for a CSR matrix (its bits as they are)
             return {"csr": [self.array(m.data), self.array(m.indices), self.array(m.indptr)],
                     "shape": [int(n) for n in m.shape]}
         if isinstance(v, tuple):
@@ -264,7 +265,9 @@ class _Decoder:
             if indices.dtype.kind not in "iu" or indptr.dtype.kind not in "iu":
                 raise CacheEntryError("a sparse matrix with non-integer indices")
             try:
-                return sp.csr_matrix((data, indices, indptr), shape=tuple(n["shape"]))
+                m = sp.csr_matrix((data, indices, indptr), shape=tuple(n["shape"]))
+                m.check_format(full_check=True)  # indices within bounds: sparse kernels do not check them
+                return m
             except (ValueError, TypeError) as exc:
                 raise CacheEntryError(f"a damaged sparse matrix ({exc})") from None
         if isinstance(n, dict) and set(n) == {"class", "fields", "cached"}:
