@@ -6,6 +6,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 from wingstore import cache
 from wingstore.config import ModelConfig, Plate
 from wingstore.model import _wing_key
@@ -22,29 +24,33 @@ def test_key_changes_with_every_input():
 
 
 def test_second_process_loads_from_disk(tmp_path):
-    """A second run with the same inputs reuses the build; loading takes <= 0.3 s (measured ~5 ms: an order of
-    magnitude below a cold build's seconds)."""
+    """A second run with the same inputs reuses the build; loading takes <= 0.6 s (an order of magnitude below a
+    cold build's 20-60 s).  Measured for the wing and its factor (27 MB read and SHA-256-checked): 0.30-0.54 s with
+    this machine's two cores shared by eight jobs, of which the read and the digest are 0.11 and 0.09 s."""
     env = {**os.environ, "WINGSTORE_CACHE_DIR": str(tmp_path), "WINGSTORE_CACHE": "on"}
     code = ("import time; from wingstore.config import Plate; from wingstore.model import build_wing, plate_force; "
             "t=time.perf_counter(); w=build_wing(); f=plate_force(w, Plate()); "
             "print(time.perf_counter()-t, f.factor.shape[0])")
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
-    assert len(list(tmp_path.glob("*.pkl"))) == 2  # the wing and its (paper) von Karman factor
+    assert len(list(tmp_path.glob("*.npz"))) == 2  # the wing and its (paper) von Karman factor
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     t1, r1 = first.stdout.split()
     t2, r2 = second.stdout.split()
     assert r1 == r2
-    assert float(t2) <= 0.3, (t1, t2)
+    assert float(t2) <= 0.6, (t1, t2)
     assert float(t2) < float(t1)
 
 
 def test_corrupt_entry_is_rebuilt(tmp_path, monkeypatch):
     monkeypatch.setenv("WINGSTORE_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("WINGSTORE_CACHE", "on")
-    (tmp_path / "abc.pkl").write_bytes(b"not a pickle")
+    from wingstore.structure.vonkarman import CubicPlateForce
+
+    (tmp_path / "abc.npz").write_bytes(b"not an archive")
     assert cache.load("abc") is None
-    cache.store("abc", {"x": 1})
-    assert cache.load("abc") == {"x": 1}
+    f = CubicPlateForce(factor=np.ones((1, 2, 2)), condensation="exact", in_plane_modes=None)
+    cache.store("abc", f)
+    np.testing.assert_array_equal(cache.load("abc", CubicPlateForce).factor, f.factor)
     t = time.perf_counter()
     assert cache.load("missing") is None
     assert time.perf_counter() - t < 0.1
