@@ -1,7 +1,8 @@
 """Command line: parse -> library call -> print/save.  Thin on purpose.
 
-Every option that sets a model parameter maps onto a case-file key and is validated
-by the same code (``wingstore.casefile.with_overrides``); every number must be
+What a command runs is made by one function, ``wingstore.casefile.resolve_inputs``:
+the case file, then the options (each maps onto a case-file key and is validated by
+the same code); a key the command cannot use is refused; every number must be
 finite; bad input exits with status 2 and one line naming the parameter; JSON
 output is strict (``null`` for a number that does not exist).  Logging is quiet by
 default (warnings and errors; ``wingstore -v`` for progress information), and log
@@ -67,30 +68,24 @@ def _emit(out: dict, as_json: bool) -> None:
             click.echo(f"{k}: {v}")
 
 
-def _study(case_file, model, overrides: dict | None = None) -> tuple[Study, str | None]:
-    """The study of ``--case`` (or the paper's), with ``--model`` and the option overrides applied."""
-    from .casefile import read_study, with_overrides
-    from .config import ModelConfig
+def _inputs(command: str, case_file, model, options: dict | None = None, **flags):
+    """What ``command`` runs: ``--case`` (or the paper's configuration), ``--model`` and the options
+    (``wingstore.casefile.resolve_inputs``: one definition for every command)."""
+    from .casefile import resolve_inputs
 
-    if case_file is not None:
-        study, text = read_study(case_file, model)
-    else:
-        study, text = Study(model=ModelConfig.preset(model or "paper")), None
-    overrides = {t: {k: v for k, v in kv.items() if v is not None} for t, kv in (overrides or {}).items()}
-    overrides = {t: kv for t, kv in overrides.items() if kv}
-    if overrides:
-        study = with_overrides(study, overrides)
-    return study, text
+    return resolve_inputs(command, case_file, model=model, options=options, **flags)
 
 
-def _one_span(text: str | None, base) -> float | None:
-    """--store-span (one value or 'none'), else the model's store location."""
-    if text is None:
-        return base.store.span_fraction if base.store is not None else None
-    spans = _spans(text)
-    if len(spans) != 1:
-        raise ConfigError(f"store_span: this command takes one store location (got {text!r})")
-    return spans[0]
+def _span_option(text: str | None):
+    """--store-span as a list of locations (None: not given)."""
+    return None if text is None else _spans(text)
+
+
+def _save_attrs(inputs, out: dict) -> dict:
+    """Attributes of a saved file: the case file of what ran, the file the user gave, every JSON field."""
+    from .io.results import provenance, result_attrs
+
+    return provenance(study=inputs.study, input_case_file=inputs.given_text) | result_attrs(out)
 
 
 def _spans(text: str) -> list[float | None]:
@@ -168,12 +163,15 @@ def modes(store_span, thickness, mesh, n_modes, clamp_length, backbone, model, c
             raise ConfigError("clamp_length: must lie in (0, 0.381] m (the root chord)")
         mid = 0.5 * (0.0762 + 0.3048)
         planform = {"clamp_start": mid - clamp_length / 2, "clamp_end": mid + clamp_length / 2}
-    study, _ = _study(case_file, model, {"plate": {"thickness": thickness, "mesh_divisions": mesh,
-                                                   "n_modes": n_modes}, "planform": planform or {}})
-    cfg = study.model
+    planform = planform or {}
+    inputs = _inputs("modes", case_file, model, {
+        "plate.thickness": thickness, "plate.mesh_divisions": mesh, "plate.n_modes": n_modes,
+        "planform.clamp_start": planform.get("clamp_start"), "planform.clamp_end": planform.get("clamp_end"),
+        "store_span": _span_option(store_span)}, backbone=backbone)
+    cfg = inputs.model
     t0 = time.perf_counter()
-    span = _one_span(store_span, cfg) if store_span is not None else None
-    m = build_model(cfg.with_store_span(span) if store_span is not None else cfg)
+    span = inputs.store_spans[0]
+    m = build_model(cfg)
     out = {
         "model": cfg.model_name,
         "plate_frequencies_hz": [float(f) for f in m.wing.modes.frequencies_hz],
@@ -182,7 +180,7 @@ def modes(store_span, thickness, mesh, n_modes, clamp_length, backbone, model, c
         "paper_store_pitch_frequency_hz": paper.STORE_PITCH_FREQUENCY_HZ,
         "youngs_modulus_pa": cfg.plate.youngs_modulus,
     }
-    if store_span is not None:
+    if inputs.store_given:  # --store-span, or the case file's store location
         out["store_span"] = span
         out["wing_store_frequencies_hz"] = [float(f) for f in m.structure.natural_frequencies()[0]]
     if backbone:
@@ -215,9 +213,10 @@ def aero(km, wake_rows, alpha, rom_modes, rom_correction, model, case_file, as_j
     from .aero.steady import steady_lift_slope
     from .model import aero_state_space, build_wing
 
-    study, _ = _study(case_file, model, {"lattice": {"km": km, "wake_rows": wake_rows, "alpha": alpha},
-                                         "rom": {"n_modes": rom_modes, "correction": rom_correction}})
-    cfg = study.model
+    inputs = _inputs("aero", case_file, model, {"lattice.km": km, "lattice.wake_rows": wake_rows,
+                                                "lattice.alpha": alpha, "rom.n_modes": rom_modes,
+                                                "rom.correction": rom_correction})
+    cfg = inputs.model
     wing = build_wing(cfg)
     rom = aero_state_space(wing, cfg.rom)
     geom = wing.lattice.geometry
@@ -238,7 +237,8 @@ def aero(km, wake_rows, alpha, rom_modes, rom_correction, model, case_file, as_j
 
 @cli.command()
 @click.option("--store-span", default=None,
-              help="y_s/c, a comma-separated list, or 'none' (wing alone); default the case file's, else 0.29.")
+              help="y_s/c, a comma-separated list, or 'none' (wing alone); default the case file's ([store] "
+                   "span_fraction or [sweep] store_spans), else 0.29.")
 @click.option("--full", is_flag=True, help="Use the full vortex lattice instead of the ROM.")
 @click.option("--speed-min", type=FINITE, default=2.0, show_default=True, help="Lowest speed scanned [m/s].")
 @click.option("--speed-max", type=FINITE, default=60.0, show_default=True, help="Highest speed scanned [m/s].")
@@ -250,11 +250,10 @@ def flutter(store_span, full, speed_min, speed_max, model, case_file, as_json):
     from .analysis.flutter import flutter_speed
     from .model import build_model
 
-    study, _ = _study(case_file, model)
-    base = study.model
-    spans = _spans(store_span) if store_span is not None else [_one_span(None, base)]
+    inputs = _inputs("flutter", case_file, model, {"store_span": _span_option(store_span)}, full_lattice=full)
+    base = inputs.model
     results = []
-    for s in spans:
+    for s in inputs.store_spans:
         m = build_model(base.with_store_span(s))
         results.append(flutter_speed(m, (speed_min, speed_max), full_lattice=full).to_dict())
     if as_json:
@@ -267,9 +266,12 @@ def flutter(store_span, full, speed_min, speed_max, model, case_file, as_json):
 @cli.command()
 @click.option("--store-span", default=None, help="y_s/c or 'none'; default the case file's, else 0.29.")
 @click.option("--gap", type=FINITE, default=None, help="Freeplay gap ratio d = δ/h (default the case file's, else 0).")
-@click.option("--speed-ratio", type=FINITE, default=None, help="U/Uf (Uf: linear flutter speed at this store span).")
-@click.option("--speed", type=FINITE, default=None, help="Airspeed U [m/s] (instead of --speed-ratio).")
-@click.option("--ic", type=click.IntRange(1, 3), default=1, show_default=True, help="Paper's initial condition 1, 2 or 3.")
+@click.option("--speed-ratio", type=FINITE, default=None,
+              help="U/Uf (Uf: linear flutter speed at this store span); or one value of [sweep] speed_ratios.")
+@click.option("--speed", type=FINITE, default=None,
+              help="Airspeed U [m/s] (instead of --speed-ratio); or one value of [sweep] speeds.")
+@click.option("--ic", type=click.IntRange(1, 3), default=None,
+              help="Paper's initial condition 1, 2 or 3 (default the case file's, else 1).")
 @click.option("--beta0", type=FINITE, default=None, help="Initial store pitch [deg] (overrides --ic).")
 @click.option("--duration", type=FINITE, default=None, help="Simulated time [s] (default the case file's, else 10).")
 @click.option("--lyapunov", is_flag=True, help="Also estimate the largest Lyapunov exponent (a twin run).")
@@ -281,59 +283,58 @@ def flutter(store_span, full, speed_min, speed_max, model, case_file, as_json):
 def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, lyapunov, save, model, case_file, as_json,
              quiet):
     """Nonlinear time march of one case and its LCO metrics (paper Figs. 5–21)."""
-    from . import paper
     from .analysis.flutter import flutter_speed
     from .analysis.lco import lco_metrics
     from .analysis.simulate import min_resolved_speed
     from .analysis.simulate import simulate as run
-    from .config import Case, InitialCondition
+    from .config import Case
     from .io.files import check_writable
     from .model import build_model
 
-    if (speed is None) == (speed_ratio is None):
-        raise ConfigError("speed: give exactly one of --speed and --speed-ratio")
     if save is not None:
         check_writable(save, what="save")
-    study, text = _study(case_file, model, {"sweep": {"duration": duration}})
-    span = _one_span(store_span, study.model)
-    cfg = study.model.with_store_span(span)
-    gap = cfg.freeplay.gap_ratio if gap is None else gap
+    inputs = _inputs("simulate", case_file, model, {
+        "store_span": _span_option(store_span), "gap_ratio": gap, "speed": speed, "speed_ratio": speed_ratio,
+        "ic": ic, "beta0": beta0, "duration": duration})
+    cfg = inputs.model
+    span, gap = inputs.store_spans[0], inputs.gap_ratio
     m = build_model(cfg)
     uf = flutter_speed(m).speed
+    speed = inputs.speed
     if speed is None:
         if uf is None:
             raise ConfigError("speed_ratio: no linear flutter speed found; give --speed")
-        if not 0 < speed_ratio:
-            raise ConfigError("speed_ratio: must be positive")
-        speed = speed_ratio * uf
-    init = paper.initial_condition(ic) if beta0 is None else InitialCondition(beta_deg=beta0, name="custom")
-    case = Case(store_span=span, speed=speed, gap_ratio=gap, ic=init)
+        speed = inputs.speed_ratio * uf
+    case = Case(store_span=span, speed=speed, gap_ratio=gap, ic=inputs.ic)
     with _progress(quiet, "simulate") as bar:
-        hist = run([case], config=cfg, integrator=study.integrator, duration=study.sweep.duration,
+        hist = run([case], config=cfg, integrator=inputs.integrator, duration=inputs.duration,
                    lyapunov=lyapunov, progress=lambda f: bar.update(int(100 * f) - bar.n))
-    met = lco_metrics(hist, transient=study.sweep.transient).row(0)
+    met = lco_metrics(hist, transient=inputs.transient).row(0)
     out = {"model": cfg.model_name, "status": hist.status[0], "store_span": span, "gap_ratio": gap,
-           "ic": init.name, "flutter_speed_m_s": uf, "speed_m_s": speed, "speed_ratio": speed / uf if uf else None,
-           "duration_s": study.sweep.duration, "min_resolved_speed_m_s": min_resolved_speed(m), **met}
+           "ic": inputs.ic.name, "flutter_speed_m_s": uf, "speed_m_s": speed, "speed_ratio": speed / uf if uf else None,
+           "duration_s": inputs.duration, "min_resolved_speed_m_s": min_resolved_speed(m), **met}
     if save:
-        from .io.results import write_histories
+        from .io.results import histories_dataset, write_dataset
 
-        write_histories(hist, save, cfg)
         out["saved"] = save
+        ds = histories_dataset(hist, cfg)
+        ds.attrs.update(_save_attrs(inputs, out))
+        write_dataset(ds, save)
     _emit(out, as_json)
 
 
 @cli.command()
-@click.option("--store-span", type=FINITE, default=0.68, show_default=True, help="Store location y_s/c.")
-@click.option("--gap", type=FINITE, default=0.5, show_default=True, help="Freeplay gap ratio d = δ/h.")
-@click.option("--speed", type=FINITE, default=26.0, show_default=True, help="Airspeed U [m/s].")
+@click.option("--store-span", type=FINITE, default=None, help="Store location y_s/c (default the case file's, else 0.68).")
+@click.option("--gap", type=FINITE, default=None, help="Freeplay gap ratio d = δ/h (default the case file's, else 0.5).")
+@click.option("--speed", type=FINITE, default=None,
+              help="Airspeed U [m/s] (default one value of the case file's [sweep] speeds, else 26).")
 @click.option("--grid", type=click.IntRange(2, 256), default=32, show_default=True,
               help="Initial conditions per axis (grid x grid runs).")
 @click.option("--beta0-range", type=(FINITE, FINITE), default=(-2.0, 2.0), show_default=True,
               help="Initial store pitch range [deg].")
 @click.option("--tip0-range", type=(FINITE, FINITE), default=(-5.0, 5.0), show_default=True,
               help="Initial tip displacement range w(0)/h (first plate mode).")
-@click.option("--duration", type=FINITE, default=10.0, show_default=True, help="Simulated time per run [s].")
+@click.option("--duration", type=FINITE, default=None, help="Simulated time per run [s] (default the case file's, else 10).")
 @click.option("--save", type=click.Path(dir_okay=False), default=None, help="Write the map (NetCDF).")
 @model_option
 @case_option
@@ -346,12 +347,14 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
 
     if save is not None:
         check_writable(save, what="save")
-    study, _ = _study(case_file, model)
+    inputs = _inputs("basins", case_file, model, {"store_span": None if store_span is None else [store_span],
+                                                  "gap_ratio": gap, "speed": speed, "duration": duration})
+    store_span, speed, gap = inputs.store_spans[0], inputs.speed, inputs.gap_ratio
     with _progress(quiet, "basins") as bar:
-        ds = basin_map(study.model, store_span=store_span, speed=speed, gap_ratio=gap, beta0_deg=beta0_range,
-                       tip0_over_h=tip0_range, grid=grid, duration=duration, integrator=None,
-                       progress=lambda f: bar.update(int(100 * f) - bar.n))
-    out = {"model": study.model.model_name, "store_span": store_span, "speed_m_s": speed, "gap_ratio": gap,
+        ds = basin_map(inputs.model, store_span=store_span, speed=speed, gap_ratio=gap, beta0_deg=beta0_range,
+                       tip0_over_h=tip0_range, grid=grid, duration=inputs.duration, integrator=inputs.integrator,
+                       transient=inputs.transient, progress=lambda f: bar.update(int(100 * f) - bar.n))
+    out = {"model": inputs.model.model_name, "store_span": store_span, "speed_m_s": speed, "gap_ratio": gap,
            "n_cases": int(ds.attrs["n_cases"]), "seconds": float(ds.attrs["seconds"]),
            "attractors": [{"label": str(ds["label"].values[a]), "kind": str(ds["kind"].values[a]),
                            "count": int(ds["count"].values[a]),
@@ -362,14 +365,15 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
     if save:
         from .io.results import write_dataset
 
-        write_dataset(ds, save)
         out["saved"] = save
+        ds.attrs.update(_save_attrs(inputs, out))
+        write_dataset(ds, save)
     _emit(out, as_json)
 
 
 @cli.command()
-@click.option("--store-span", type=FINITE, default=0.68, show_default=True, help="Store location y_s/c.")
-@click.option("--gap", type=FINITE, default=0.0, show_default=True, help="Freeplay gap ratio d = δ/h.")
+@click.option("--store-span", type=FINITE, default=None, help="Store location y_s/c (default the case file's, else 0.68).")
+@click.option("--gap", type=FINITE, default=None, help="Freeplay gap ratio d = δ/h (default the case file's, else 0).")
 @click.option("--speed-range", type=(FINITE, FINITE), default=(18.0, 34.0), show_default=True,
               help="Speeds [m/s] the branches are traced over.")
 @click.option("--harmonics", type=click.IntRange(1, 60), default=15, show_default=True,
@@ -388,23 +392,21 @@ def branches(store_span, gap, speed_range, harmonics, stability_every, save, mod
 
     if save is not None:
         check_writable(save, what="save")
-    lo, hi = speed_range
-    if not 0 < lo < hi:
-        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
-    if gap < 0:
-        raise ConfigError("gap: freeplay gap must be non-negative")
-    study, _ = _study(case_file, model)
-    m = build_model(study.model.with_store_span(store_span))
-    ds = lco_branches(m, gap, (lo, hi), harmonics, stability=stability_every > 0,
-                      stability_every=max(stability_every, 1))
+    inputs = _inputs("branches", case_file, model, {"store_span": None if store_span is None else [store_span],
+                                                    "gap_ratio": gap})
+    store_span, gap, integ = inputs.store_spans[0], inputs.gap_ratio, inputs.integrator
+    m = build_model(inputs.model)
+    ds = lco_branches(m, gap, speed_range, harmonics, plate_nonlinearity=integ.plate_nonlinearity,
+                      cubic_tol=integ.cubic_tol, max_amplitude_over_h=integ.max_tip_over_h,
+                      stability=stability_every > 0, stability_every=max(stability_every, 1))
     out = {"model": m.name, "store_span": store_span, "gap_ratio": gap, "harmonics": harmonics,
            **branches_to_dict(ds), "seconds": float(ds.attrs.get("seconds", float("nan")))}
     if save:
         from .io.results import write_dataset
 
-        ds.attrs["model"] = m.name
-        write_dataset(ds, save)
         out["saved"] = save
+        ds.attrs.update(_save_attrs(inputs, out))
+        write_dataset(ds, save)
     _emit(out, as_json)
 
 
@@ -437,19 +439,19 @@ def config_cmd(print_, check, model):
 @quiet_option
 def sweep(case_file, out_dir, workers, scheduler, replace, model, quiet):
     """Run the [sweep] of CASE_FILE in batches (restartable; local processes or a Dask cluster)."""
-    from .casefile import read_study
     from .sweep import run_sweep
 
     if out_dir == "":
         raise ConfigError("out: empty path")
     if scheduler is not None and scheduler.strip() == "":
         raise ConfigError("scheduler: empty address")
-    study, text = read_study(case_file, model)
+    inputs = _inputs("sweep", case_file, model)
+    study = inputs.study
     if workers is None:
         workers = os.cpu_count() or 1
     t0 = time.perf_counter()
-    ds = run_sweep(study, out_dir, workers=workers, scheduler=scheduler, case_file=text, progress=not quiet,
-                   replace=replace)
+    ds = run_sweep(study, out_dir, workers=workers, scheduler=scheduler, case_file=inputs.case_file,
+                   progress=not quiet, replace=replace)
     counts = {str(k): int(v) for k, v in zip(*np.unique(ds["classification"].values, return_counts=True))}
     click.echo(f"{ds.sizes['case']} cases ({study.model.model_name} model) -> {os.path.join(out_dir, 'sweep.nc')} "
                f"in {time.perf_counter() - t0:.1f} s; " + ", ".join(f"{k}: {v}" for k, v in counts.items()))
@@ -502,6 +504,12 @@ def main(argv=None) -> None:
         _fail("interrupted", 130)
     except MemoryError:
         _fail("out of memory: reduce the problem (duration, cases, mesh or modes)")
+    except RuntimeError as exc:
+        from .analysis.branches import ContinuationError
+
+        if not isinstance(exc, ContinuationError):
+            raise
+        _fail(str(exc).splitlines()[0], 1)  # a numerical failure with its reason, not a bug: one line, status 1
 
 
 if __name__ == "__main__":  # pragma: no cover

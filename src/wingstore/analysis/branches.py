@@ -1050,6 +1050,10 @@ def _amplitude(hb: HarmonicBalance, y: np.ndarray) -> float:
     return float(np.linalg.norm(y[hb.n: hb.size]))
 
 
+class ContinuationError(RuntimeError):
+    """The continuation could not start or go on (a numerical failure, reported in one line)."""
+
+
 @one_blas_thread
 def continue_branch(problem: BranchProblem, start: Onset, harmonics: int = 15, speed_range=(18.0, 34.0), *,
                     max_points: int = 200, ds_max: float = 0.05, ds_min: float = 1e-6, first_amplitude: float | None = None,
@@ -1094,7 +1098,8 @@ def continue_branch(problem: BranchProblem, start: Onset, harmonics: int = 15, s
     g = _phase_gradient(hb, direction)
     y, ok, it, J = _newton(hb, y_guess, g, W * t, (W * t) @ y_guess, newton_tol, 3 * max_iter)
     if not ok:
-        raise RuntimeError("continuation: the first orbit next to the onset did not converge")
+        raise ContinuationError("continuation: the first orbit next to the onset did not converge (the onset's "
+                                "linearisation does not lead onto a branch here)")
     t = _tangent(J, t, W)
     if t @ (W * direction) < 0:
         t = -t
@@ -1299,7 +1304,8 @@ def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: 
         o = onsets.get(st)
         if o is None or o.speed is None:
             continue
-        br = continue_branch(problem, o, harmonics, speed_range, **continuation)
+        lo, hi = map(float, speed_range)  # from the onset, which may lie outside the range, into it
+        br = continue_branch(problem, o, harmonics, (min(lo, o.speed), max(hi, o.speed)), **continuation)
         tol = continuation.get("newton_tol", 1e-10)
         it = continuation.get("max_iter", 10)
         _grazing(br, locate, tol, it)
@@ -1333,7 +1339,8 @@ def _attrs(units, long_name, **extra):
 
 
 def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34.0), harmonics: int = 15, *,
-                 plate_nonlinearity: bool = True, starts=("engaged", "inside"), stability: bool = True,
+                 plate_nonlinearity: bool = True, cubic_tol: float = 1e-4, starts=("engaged", "inside"),
+                 stability: bool = True,
                  stability_harmonics: int | None = None, stability_every: int = 1, growth_tol: float = GROWTH_TOL,
                  locate: bool = True, n_multipliers: int = 6, keep_harmonics: bool = True, **continuation):
     """LCO branches in the flight speed, with stability, folds and bifurcations, as an xarray Dataset.
@@ -1343,8 +1350,12 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     model_or_problem
         An ``AeroelasticModel`` (through :func:`wing_problem` with ``gap_ratio`` and
         ``plate_nonlinearity``) or a :class:`BranchProblem`.
+    plate_nonlinearity, cubic_tol
+        The plate's nonlinear force and the truncation of its law (``[integrator]`` keys of the same names).
     speed_range
-        (U_min, U_max) [m/s]: a branch ends when it leaves it.
+        (U_min, U_max) [m/s]: every point returned lies in it (a branch is continued from its onset, which may
+        lie outside, and ends when it leaves the range).  With a model, both ends must be speeds its discrete
+        system represents (``wingstore.analysis.simulate.check_speed``: Mach 0.3, the time step's resolution).
     harmonics
         H: harmonics 0…H of the displacements.
     starts
@@ -1367,19 +1378,57 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     -------
     xarray.Dataset with dimensions ``branch``, ``point``, ``multiplier``, ``fold``,
     ``bifurcation``, ``grazing`` (and ``harmonic``, ``dof``); every variable carries ``units`` and
-    ``long_name``.  :func:`branches_to_dict` gives the CLI's view.
+    ``long_name``.  With a model, ``validity`` (branch, point) judges every point by the rule of a time march
+    (``wingstore.analysis.lco.validity``: tip deflection and store pitch within the theories' ranges).
+    :func:`branches_to_dict` gives the CLI's view.
     """
+    from ..config import ConfigError, Freeplay
+
     t0 = time.perf_counter()
+    try:
+        lo, hi = (float(v) for v in speed_range)
+    except (TypeError, ValueError):
+        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
+    model = None
     if isinstance(model_or_problem, BranchProblem):
         problem = model_or_problem
     else:
-        problem = wing_problem(model_or_problem, gap_ratio, plate_nonlinearity)
-    branches, onsets = trace_branches(problem, speed_range, harmonics, starts=starts, stability=stability,
+        from .simulate import check_speed
+
+        model = model_or_problem
+        Freeplay(gap_ratio=gap_ratio)  # the gap's limits, named as everywhere
+        for u in (lo, hi):
+            check_speed(model, u, "speed_range")
+        problem = wing_problem(model, gap_ratio, plate_nonlinearity, cubic_tol)
+    branches, onsets = trace_branches(problem, (lo, hi), harmonics, starts=starts, stability=stability,
                                       stability_harmonics=stability_harmonics, stability_every=stability_every,
                                       growth_tol=growth_tol,
                                       locate=locate, **continuation)
+    for br in branches:  # the points inside the range asked for
+        def inside(y, hb=br.hb):
+            return lo <= hb.speed(y) <= hi
+
+        br.points = [p for p in br.points if inside(p.y)]
+        br.folds = [f for f in br.folds if inside(f.y)]
+        br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
+        br.grazing = [g for g in br.grazing if inside(g["point"].y)]
     ds = branches_dataset(problem, branches, onsets, growth_tol=growth_tol, n_multipliers=n_multipliers,
                           keep_harmonics=keep_harmonics)
+    ds.attrs.update(speed_min_m_s=lo, speed_max_m_s=hi)
+    if model is not None:
+        from .lco import validity
+
+        cfg = model.config
+        val = np.full(ds["speed_m_s"].shape, "", dtype=object)
+        for i in range(ds.sizes.get("branch", 0)):
+            for j in range(int(ds["n_points"][i])):
+                val[i, j] = validity(float(ds["w_tip_peak_over_h"][i, j]), float(ds["beta_peak_deg"][i, j]),
+                                     cfg.plate.thickness, cfg.planform.root_chord, cfg.plate.theory)
+        ds["validity"] = (("branch", "point"), val,
+                          _attrs("1", "ok, or why the orbit lies outside the model's validity (tip deflection, store "
+                                      "pitch; wingstore.analysis.lco.validity); empty past the branch's points"))
     ds.attrs["seconds"] = time.perf_counter() - t0
     return ds
 
@@ -1522,6 +1571,8 @@ def branches_to_dict(ds) -> dict:
             d[k] = [float(v) for v in ds[k].values[i, :n]]
         computed = ds["n_unstable"].values[i, :n] >= 0
         d["stable"] = [bool(s) if c else None for s, c in zip(ds["stable"].values[i, :n], computed)]
+        if "validity" in ds:
+            d["validity"] = [str(v) for v in ds["validity"].values[i, :n]]
         brs.append(d)
     out["branches"] = brs
     out["folds"] = [{"branch": int(ds["fold_branch"][j]), "speed_m_s": float(ds["fold_speed_m_s"][j]),

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Case, ConfigError, InitialCondition, Integrator, ModelConfig
+from ..config import MAX_SPEED, Case, ConfigError, InitialCondition, Integrator, ModelConfig
 from ..coupling import DiscreteSystem, discrete_system
 from ..model import AeroelasticModel, build_model
 from ..nonlinear import NonlinearForces, forces_of
@@ -36,7 +36,7 @@ from ..threads import one_blas_thread
 from . import engine
 
 __all__ = ["Case", "InitialCondition", "TimeHistories", "simulate", "simulate_reference", "STEPS_PER_PERIOD",
-           "min_resolved_speed"]
+           "min_resolved_speed", "check_speed"]
 
 log = logging.getLogger(__name__)
 
@@ -119,6 +119,27 @@ def min_resolved_speed(model: AeroelasticModel) -> float:
     return STEPS_PER_PERIOD * model.wing.lattice.geometry.dx * f4
 
 
+def check_speed(model: AeroelasticModel, speed: float, name: str = "speed") -> None:
+    """Refuse an airspeed [m/s] the discrete system of ``model`` does not represent: beyond the incompressible
+    lattice (Mach 0.3, :data:`~wingstore.config.MAX_SPEED`) or with Δt = Δx/U too long to resolve the structure
+    (fewer than :data:`STEPS_PER_PERIOD` steps per period of the fourth wing/store mode).
+
+    The march and the harmonic balance of ``wingstore.analysis.branches`` (the same map) apply it; ``name`` is
+    the parameter the message names.
+    """
+    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and 0 < speed <= MAX_SPEED):
+        raise ConfigError(f"{name}: U = {speed!r} m/s must lie in (0, {MAX_SPEED:g}] m/s (the lattice is "
+                          "incompressible: Mach <= 0.3)")
+    u_min = min_resolved_speed(model)
+    if speed < u_min:
+        dt = model.wing.lattice.geometry.dx / speed
+        f = model.structure.natural_frequencies()[0]
+        f4 = float(f[min(3, f.size - 1)])
+        raise ConfigError(f"{name}: U = {speed:g} m/s gives dt = {dt:.3g} s, {1 / (f4 * dt):.2g} steps per "
+                          f"period of wing/store mode {min(4, f.size)} ({f4:.1f} Hz); the march needs >= "
+                          f"{STEPS_PER_PERIOD} (U >= {u_min:.2f} m/s)")
+
+
 def _memory_limit() -> int:
     try:
         return int(0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
@@ -144,14 +165,7 @@ def _groups(cases, config: ModelConfig, integrator: Integrator) -> list[_Group]:
         key = (c.store_span, float(c.speed))
         if key not in groups:
             model = build_model(config.with_store_span(c.store_span))
-            u_min = min_resolved_speed(model)
-            if c.speed < u_min:
-                dt = model.wing.lattice.geometry.dx / c.speed
-                f = model.structure.natural_frequencies()[0]
-                f4 = float(f[min(3, f.size - 1)])
-                raise ConfigError(f"speed: U = {c.speed:g} m/s gives dt = {dt:.3g} s, {1 / (f4 * dt):.2g} steps per "
-                                  f"period of wing/store mode {min(4, f.size)} ({f4:.1f} Hz); the march needs >= "
-                                  f"{STEPS_PER_PERIOD} (U >= {u_min:.2f} m/s)")
+            check_speed(model, c.speed)
             groups[key] = _Group(model, discrete_system(model, c.speed, linear_spring=False),
                                  forces_of(model, integrator.plate_nonlinearity, integrator.cubic_tol), [])
         groups[key].index.append(i)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["jsonable", "histories_dataset", "write_histories", "write_dataset", "table_dataset", "provenance",
-           "missing_metadata", "mode_shapes_dataset", "vg_dataset"]
+           "result_attrs", "missing_metadata", "mode_shapes_dataset", "vg_dataset"]
 
 
 def jsonable(obj):
@@ -41,12 +41,13 @@ def jsonable(obj):
     return obj
 
 
-def provenance(config=None, case_file: str | None = None, study=None) -> dict:
+def provenance(config=None, case_file: str | None = None, study=None, input_case_file: str | None = None) -> dict:
     """Global attributes: package version, the model (its name and JSON) and the case file (TOML text).
 
     ``study`` (a :class:`~wingstore.config.Study`) is what ran — its case file is written out in full
     unless ``case_file`` (the user's own text) is given; with only ``config`` the case file holds that
-    model and default integrator and sweep tables.
+    model and default integrator and sweep tables.  ``input_case_file`` (the file the user gave, before the
+    command line's overrides) is kept beside it as ``input_case_file``.
     """
     from .. import __version__
     from ..casefile import dumps_study
@@ -58,9 +59,28 @@ def provenance(config=None, case_file: str | None = None, study=None) -> dict:
     cfg = json.dumps(dataclasses.asdict(model), default=str) if model is not None else ""
     if case_file is None and study is not None:
         case_file = dumps_study(study)
-    return {"wingstore_version": __version__, "model": model.model_name if model is not None else "",
-            "model_config_json": cfg, "case_file": case_file or "",
-            "reference": "Tang & Dowell, J. Aircraft 43(2), 2006", "Conventions": "CF-1.8"}
+    out = {"wingstore_version": __version__, "model": model.model_name if model is not None else "",
+           "model_config_json": cfg, "case_file": case_file or "",
+           "reference": "Tang & Dowell, J. Aircraft 43(2), 2006", "Conventions": "CF-1.8"}
+    if input_case_file is not None:
+        out["input_case_file"] = input_case_file
+    return out
+
+
+def result_attrs(result: dict) -> dict:
+    """Global attributes that hold a command's JSON output: all of it as ``result_json`` (strict JSON), and each
+    scalar field also as an attribute of its own name (``null`` for a number that does not exist, ``true`` /
+    ``false`` for a flag; lists and tables only in ``result_json``)."""
+    plain = jsonable(result)
+    out = {"result_json": json.dumps(plain, allow_nan=False)}
+    for k, v in plain.items():
+        if v is None:
+            out[k] = "null"
+        elif isinstance(v, bool):
+            out[k] = "true" if v else "false"
+        elif isinstance(v, (str, int, float)):
+            out[k] = v
+    return out
 
 
 def table_dataset(dim: str, columns: dict, coords: dict | None = None, attrs: dict | None = None):
