@@ -9,15 +9,21 @@ override the preset), and ``store = false`` removes the store (wing alone).  A
 missing table or key keeps the default, so an empty file is the paper's
 configuration and method.
 
-Every key is used by some command, and none is silently dropped: ``[freeplay]
-gap_ratio`` is the gap of ``wingstore simulate``, and also of a sweep whose file
-does not set ``[sweep] gap_ratios``; ``[sweep] duration`` and ``transient`` are
-``simulate``'s defaults too.
+Every key is used by some command, and none is silently dropped: :func:`resolve_inputs`
+makes what each command runs (the preset, the command's own defaults, the file's keys,
+the command line, in that order) and refuses, naming the file, the line and the key, a
+key the command cannot use (:func:`used_keys`) set to a value other than the preset's.
+``[freeplay] gap_ratio`` and ``[store] span_fraction`` are the gap and store location
+of the single-run commands, and of a sweep whose file does not set ``[sweep]
+gap_ratios`` / ``store_spans``; a ``[sweep]`` axis of one value is a single-run
+command's value too (``speeds``, ``initial_conditions``, ...), and ``[sweep] duration``
+and ``transient`` are ``simulate``'s and ``basins``' settings.
 
 Errors name the file, the line and the key: ``case.toml:7: plate.thickness: must be
-positive``.  Unknown tables or keys, values of the wrong type, non-finite numbers
-and files that are not UTF-8 are errors too (``tomllib`` itself reports syntax
-errors with line and column).
+positive`` (dotted keys and the keys of inline tables included).  Unknown tables or
+keys, values of the wrong type, non-finite numbers and files that are not UTF-8 are
+errors too (``tomllib`` itself reports syntax errors with line and column); a UTF-8
+byte-order mark is accepted.
 """
 
 from __future__ import annotations
@@ -720,11 +726,7 @@ def resolve_inputs(command: str, case_file=None, *, text: str | None = None, nam
                                if not present("integrator", k)}
         if integrator_defaults:
             study = with_overrides(study, {"integrator": integrator_defaults})
-    try:
-        sweep = Sweep(**sweep_kw)
-    except ConfigError as exc:
-        raise ConfigError(str(exc)) from None
-    study = dataclasses.replace(study, sweep=sweep)
+    study = dataclasses.replace(study, sweep=Sweep(**sweep_kw))  # the command line's values, validated as a sweep's
     return RunInputs(command=command, study=study, store_spans=spans, store_given=store_given, gap_ratio=gap,
                      speed=None if speed is None else float(speed), speed_ratio=ratio, ic=ic, given_text=given_text)
 
