@@ -384,3 +384,17 @@ def test_effective_configuration_round_trips():
     assert again == inputs.study
     assert again.sweep.beta0_deg == (1.0,) and again.sweep.initial_conditions == ()
     assert inputs.integrator == Integrator() and np.isclose(inputs.study.model.freeplay.gap_ratio, 2.0)
+
+
+def test_a_continuation_that_cannot_start_is_one_line(monkeypatch, capsys):
+    """A numerical failure of the continuation (``ContinuationError``) ends in one line with its reason and exit
+    status 1, not a traceback (the branch code raises it where the first orbit does not converge)."""
+    import wingstore.analysis.branches as br
+
+    def fail(*args, **kwargs):
+        raise br.ContinuationError("continuation: the first orbit next to the onset did not converge")
+
+    monkeypatch.setattr(br, "lco_branches", fail)
+    code, _, err = run_cli("branches", "--stability-every", "0", capsys=capsys)
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 1 and len(lines) == 1 and "Traceback" not in err and "first orbit" in lines[0], err
