@@ -279,9 +279,10 @@ def test_basins_take_the_case_file(tiny, tmp_path, capsys):
 
 def test_branches_take_the_case_file_and_stay_in_the_speed_range(tmp_path, capsys):
     """branches --case: the file's store span, gap and [integrator] plate_nonlinearity (recorded by the branch
-    problem itself); every point lies in --speed-range and carries a validity flag."""
+    problem itself) and max_tip_over_h (the linear plate's branch, the neutral oscillation at Uf of any amplitude,
+    stops at the first point beyond 0.5 h); every point lies in --speed-range and carries a validity flag."""
     path = tmp_path / "br.toml"
-    path.write_text("[store]\nspan_fraction = 0.42\n[integrator]\nplate_nonlinearity = false\n")
+    path.write_text("[store]\nspan_fraction = 0.42\n[integrator]\nplate_nonlinearity = false\nmax_tip_over_h = 0.5\n")
     nc = tmp_path / "b.nc"
     code, out, err = run_cli("branches", "--case", path, "--speed-range", "20", "23", "--harmonics", "2",
                              "--stability-every", "0", "--json", "--save", nc, capsys=capsys)
@@ -295,6 +296,8 @@ def test_branches_take_the_case_file_and_stay_in_the_speed_range(tmp_path, capsy
     for b in res["branches"]:
         assert all(20.0 <= u <= 23.0 for u in b["speed_m_s"]), b["speed_m_s"]
         assert len(b["validity"]) == len(b["speed_m_s"])
+        w = b["w_tip_rms_over_h"]
+        assert b["stop_reason"] == "max_amplitude" and max(w[:-1]) <= 0.5 < w[-1]
 
 
 def test_branch_points_in_range_exactly_and_flagged(model_068):
