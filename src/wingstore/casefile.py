@@ -231,17 +231,19 @@ def _assemble(data: dict, where) -> Study:
     try:
         model = ModelConfig(**parts)
     except ConfigError as exc:  # cross-table checks name "table.key"
-        qualified, _, why = str(exc).partition(":")
+        qualified = str(exc).partition(":")[0]
         table, _, key = qualified.strip().partition(".")
         store = data.get("store") if isinstance(data.get("store"), dict) else {}
         if qualified.strip() == "store.span_fraction" and "span_fraction" not in store:
             # the file moved the aft attachment (or shrank the chord), not the store: blame the key it set
             for t, k in (("store", "e2"), ("planform", "root_chord")):
                 if k in (store if t == "store" else data.get(t, {})):
-                    s = parts["store"]
-                    raise CaseFileError(f"{where(t, k)}{t}.{k}: puts the store's aft attachment off the wing "
-                                        f"(e2 = {s.e2:g} m, c = {parts['planform'].root_chord:g} m, store at "
-                                        f"y_s/c = {s.span_fraction:g}):{why}") from None
+                    s, c = parts["store"], parts["planform"].root_chord
+                    ymax = (c - s.e2) / c
+                    fits = ("no store location fits: e2 must be shorter than the root chord" if ymax < 0 else
+                            f"y_s/c must be <= {ymax:.3f} with it")
+                    raise CaseFileError(f"{where(t, k)}{t}.{k}: puts the store's aft attachment off the wing at "
+                                        f"y_s/c = {s.span_fraction:g} (e2 = {s.e2:g} m, c = {c:g} m: {fits})") from None
         raise CaseFileError(f"{where(table, key or None)}{exc}") from None
     integrator = _replace(Integrator(), "integrator", data.get("integrator", {}), where)
     sweep_values = dict(data.get("sweep", {}))
