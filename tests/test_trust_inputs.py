@@ -149,7 +149,8 @@ def test_every_key_is_honoured_or_refused(label):
                 resolve_inputs(command, text=text, name="c.toml", **flags)
             # the first key of the file the command does not use (a companion key may come first)
             line, key = next((n, ln.split(" = ")[0]) for n, ln in enumerate(text.splitlines(), 1)
-                             if " = " in ln and not ln.startswith("model") and ln.split(" = ")[0] not in used.get(t, ()))
+                             if " = " in ln and not ln.startswith("model")
+                             and ln.split(" = ")[0] not in used.get(t, ()))
             assert str(exc.value).startswith(f"c.toml:{line}: {t}.{key}: "), str(exc.value)
     # every other key the command does not use
     for t, kv in FULL.items():
@@ -181,8 +182,8 @@ def test_single_run_commands_refuse_a_sweep_axis_of_several_values():
         with pytest.raises(CaseFileError, match=r"^c.toml:2: sweep.store_spans: .*one store location"):
             resolve_inputs(command, text=text, name="c.toml")
     # the command line overrides the file's axis
-    assert resolve_inputs("simulate", text=text, name="c.toml", options={"store_span": [0.42], "speed": 20.0}).store_spans \
-        == (0.42,)
+    got = resolve_inputs("simulate", text=text, name="c.toml", options={"store_span": [0.42], "speed": 20.0})
+    assert got.store_spans == (0.42,)
     # flutter runs them all, the sweep too
     assert resolve_inputs("flutter", text=text, name="c.toml").store_spans == (0.29, 0.68)
     with pytest.raises(CaseFileError, match=r"^c.toml:4: sweep.gap_ratios: conflicts with freeplay.gap_ratio"):

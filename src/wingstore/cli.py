@@ -324,8 +324,10 @@ def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, lyapunov,
 
 
 @cli.command()
-@click.option("--store-span", type=FINITE, default=None, help="Store location y_s/c (default the case file's, else 0.68).")
-@click.option("--gap", type=FINITE, default=None, help="Freeplay gap ratio d = δ/h (default the case file's, else 0.5).")
+@click.option("--store-span", type=FINITE, default=None,
+              help="Store location y_s/c (default the case file's, else 0.68).")
+@click.option("--gap", type=FINITE, default=None,
+              help="Freeplay gap ratio d = δ/h (default the case file's, else 0.5).")
 @click.option("--speed", type=FINITE, default=None,
               help="Airspeed U [m/s] (default one value of the case file's [sweep] speeds, else 26).")
 @click.option("--grid", type=click.IntRange(2, 256), default=32, show_default=True,
@@ -334,7 +336,8 @@ def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, lyapunov,
               help="Initial store pitch range [deg].")
 @click.option("--tip0-range", type=(FINITE, FINITE), default=(-5.0, 5.0), show_default=True,
               help="Initial tip displacement range w(0)/h (first plate mode).")
-@click.option("--duration", type=FINITE, default=None, help="Simulated time per run [s] (default the case file's, else 10).")
+@click.option("--duration", type=FINITE, default=None,
+              help="Simulated time per run [s] (default the case file's, else 10).")
 @click.option("--save", type=click.Path(dir_okay=False), default=None, help="Write the map (NetCDF).")
 @model_option
 @case_option
@@ -372,7 +375,8 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
 
 
 @cli.command()
-@click.option("--store-span", type=FINITE, default=None, help="Store location y_s/c (default the case file's, else 0.68).")
+@click.option("--store-span", type=FINITE, default=None,
+              help="Store location y_s/c (default the case file's, else 0.68).")
 @click.option("--gap", type=FINITE, default=None, help="Freeplay gap ratio d = δ/h (default the case file's, else 0).")
 @click.option("--speed-range", type=(FINITE, FINITE), default=(18.0, 34.0), show_default=True,
               help="Speeds [m/s] the branches are traced over.")
