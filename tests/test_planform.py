@@ -154,13 +154,17 @@ SMALL = "[plate]\nmesh_divisions = 8\nn_modes = 4\nin_plane_modes = 20\n[lattice
 ], ids=["rectangle", "swept-tapered"])
 def test_modes_and_aero_commands(tmp_path, planform):
     case = tmp_path / "w.toml"
-    case.write_text(planform + SMALL + "[store]\nspan_fraction = 0.5\nchord_fraction = 0.2\n")
+    # each command takes the keys it uses (every other key is refused): the plate and store for modes, the lattice
+    # and its ROM for aero
+    case.write_text(planform + "[plate]\nmesh_divisions = 8\nn_modes = 4\n[store]\nspan_fraction = 0.5\n"
+                    "chord_fraction = 0.2\n")
     env_cmd = [sys.executable, "-m", "wingstore.cli"]
     r = subprocess.run(env_cmd + ["modes", "--case", str(case), "--json"], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr
     f = json.loads(r.stdout)["plate_frequencies_hz"]
     assert len(f) == 4 and np.all(np.diff(f) > 0) and f[0] > 0
+    case.write_text(planform + "[lattice]\nkm = 6\nwake_rows = 8\n[rom]\nn_modes = 4\n")
     r = subprocess.run(env_cmd + ["aero", "--case", str(case), "--json"], capture_output=True, text=True,
                        timeout=300)
     assert r.returncode == 0, r.stderr

@@ -94,8 +94,23 @@ def _strip_comment(line: str) -> str:
 
 
 def _key_path(text: str) -> tuple[str, ...]:
-    """``a.b."c"`` -> ("a", "b", "c")."""
-    return tuple(p.strip().strip("\"'") for p in text.split("."))
+    """``a.b."c.d"`` -> ("a", "b", "c.d"): dots inside a quoted key belong to the key."""
+    parts, current, quote = [], "", None
+    for ch in text:
+        if quote:
+            if ch == quote:
+                quote = None
+            else:
+                current += ch
+        elif ch in "\"'":
+            quote = ch
+        elif ch == ".":
+            parts.append(current.strip())
+            current = ""
+        else:
+            current += ch
+    parts.append(current.strip())
+    return tuple(parts)
 
 
 def _key_lines(text: str) -> dict[tuple[str, ...], int]:
@@ -108,7 +123,10 @@ def _key_lines(text: str) -> dict[tuple[str, ...], int]:
         m = re.fullmatch(r"\[\[?\s*([A-Za-z0-9_.\-\"' ]+?)\s*\]\]?", line)
         if m:
             current = _key_path(m.group(1))
-            lines.setdefault(current, n)
+            if line.startswith("[["):  # an array of tables: its latest element (the one a check refuses)
+                lines[current] = n
+            else:
+                lines.setdefault(current, n)
             continue
         m = re.match(r"([A-Za-z0-9_.\-\"' ]+?)\s*=\s*(.*)$", line)
         if not m:
@@ -454,7 +472,7 @@ def used_keys(command: str, *, backbone: bool = False, full_lattice: bool = Fals
         return {"planform": every["planform"], "plate": every["plate"] if backbone else every["plate"] -
                 _PLATE_NONLINEAR, "store": every["store"] - _STORE_AERO, "sweep": frozenset({"store_spans"})}
     if command == "aero":  # the vortex lattice on the planform, and its reduction
-        return {"planform": frozenset({"root_chord"}), "lattice": every["lattice"], "rom": every["rom"]}
+        return {"planform": every["planform"], "lattice": every["lattice"], "rom": every["rom"]}
     if command == "flutter":  # the linear system: the aft spring engaged, no plate force
         out = {t: every[t] for t in ("planform", "store", "lattice", "air", "damping")}
         out["plate"] = every["plate"] - _PLATE_NONLINEAR

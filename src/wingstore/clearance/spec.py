@@ -291,11 +291,7 @@ class ClearanceStudy:
 
 def _where_uncertain(text: str, name: str, key: str | None) -> str:
     """``file:line: `` of ``key`` (quoted or bare) in ``[uncertain]`` (or of the table)."""
-    line = None
-    if key is not None:
-        line = _locate(text, "uncertain", f'"{key}"') or _locate(text, "uncertain", f"'{key}'")
-        line = line or _locate(text, "uncertain", key)
-    line = line or _locate(text, "uncertain", None)
+    line = _locate(text, "uncertain", key)  # the key's line (quoted keys are read as one key), else the table's
     return f"{name}:{line}: " if line else f"{name}: "
 
 
