@@ -14,6 +14,11 @@ actually did, so extra iterations at large amplitude are counted, not held again
 - ``paper_study_seconds``, ``paper_study_gflops`` and ``paper_study_gflops_over_batch1000_gflops``: the paper's
   whole nonlinear study (4 store locations x 5 gaps x 30 speeds x 3 initial conditions = 1800 cases, 120 linear
   systems of 15 cases) for ``--paper-duration`` seconds of simulated time;
+- ``stages_batch1000``, ``stages_large_amplitude``: the kernel's time split over its stages (aerodynamics: the
+  linear recursion Φx and Γf; solve: the trial states, convergence tests, Newton matrices and solves; force: the
+  force law; record: the update, divergence test and records), fractions of the processor cycles, one thread,
+  batch 1000 at small amplitude and the 200 large-amplitude cases of the large-deflection comparison (von Kármán
+  and large-deflection plates), with the force evaluations per case-step;
 - ``cold_start_seconds``: a fresh numba cache (warm model cache), a 1-case simulate in a new process, start to end;
 - ``large_deflection_cost_over_von_karman``: cost per case-step of the large-deflection plate over the converged
   von Kármán plate's, the same 200 cases at large amplitude (tip 20 h at the start, 0.68, 30 m/s);
@@ -39,6 +44,7 @@ import time
 
 import wingstore  # noqa: F401, I001  (before NumPy: it chooses single-threaded BLAS, see its docstring)
 import numpy as np
+from numba import get_num_threads, set_num_threads
 
 from wingstore.analysis import engine
 from wingstore.analysis.flutter import flutter_speed
@@ -167,6 +173,25 @@ def paper_study(duration: float):
     return time.perf_counter() - t, len(cases), total_steps, total_flops
 
 
+def stage_split(cases, config, duration) -> dict:
+    """Fractions of the kernel's cycles per stage (``engine.STAGES``) for ``cases``, on one thread."""
+    integrator = Integrator()
+    glist = _groups(cases, config, integrator)
+    p, s, _ = _problem(tuple(cases), glist, integrator, duration, config)
+    p = p._replace(profile=True)
+    threads = get_num_threads()
+    set_num_threads(1)
+    try:
+        engine.march(p, s)
+    finally:
+        set_num_threads(threads)
+    steps = int(np.minimum(s.step.max(), p.steps).sum())
+    out = {k: float(v) for k, v in zip(engine.STAGES, s.cycles / s.cycles.sum())}
+    out["force_evaluations_per_case_step"] = float(s.work[:, 0].sum() / steps)
+    out["newton_matrices_per_case_step"] = float(s.work[:, 1].sum() / steps)
+    return out
+
+
 def large_deflection_cost(duration: float, repeats: int) -> dict:
     """ns per case-step of the converged von Kármán and the large-deflection plates on the same large-amplitude cases."""
     cases = batch_cases(200, U=30.0, tip_over_h=20.0, step=0.01)
@@ -229,6 +254,7 @@ def main() -> None:
         ref_steps += len(simulate_reference(Case(store_span=0.68, speed=25.0, gap_ratio=0.5, ic=initial_condition(1)),
                                             args.steps_duration)) - 1
     res["reference_case_steps_per_s"] = ref_steps / (time.perf_counter() - t0)
+    res["stages_batch1000"] = stage_split(batch_cases(1000), cfg, args.steps_duration)
     res["speedup_vs_loop_batch1000"] = res["engine_case_steps_per_s_batch1000"] / res["reference_case_steps_per_s"]
     seconds, n, steps, flops = paper_study(args.paper_duration)
     res |= {"paper_study_seconds": seconds, "paper_study_cases": n, "paper_study_duration_s": args.paper_duration,
@@ -240,6 +266,9 @@ def main() -> None:
         ld = large_deflection_cost(args.steps_duration, args.repeats)
         res["large_deflection_cost_over_von_karman"] = ld.pop("ratio")
         res["large_amplitude_march"] = ld
+        big = batch_cases(200, U=30.0, tip_over_h=20.0, step=0.01)
+        res["stages_large_amplitude"] = {name: stage_split(big, ModelConfig.preset(name), args.steps_duration)
+                                         for name in ("converged", "large-deflection")}
         res |= branch_and_basin()
     if not args.no_scaling:
         res["scaling"] = scaling(args.steps_duration, args.repeats)
@@ -247,7 +276,11 @@ def main() -> None:
         print(json.dumps(res, indent=2))
         return
     for k, v in res.items():
-        if k == "large_amplitude_march":
+        if k.startswith("stages_"):
+            rows = v.items() if k == "stages_large_amplitude" else [("paper", v)]
+            for name, row in rows:
+                print(f"{k + ', ' + name:45s} " + ", ".join(f"{a} {b:.3g}" for a, b in row.items()))
+        elif k == "large_amplitude_march":
             for name, row in v.items():
                 print(f"{'large amplitude, ' + name:45s} {row['ns_per_case_step']:.4g} ns/case-step, "
                       f"{row['gflops']:.3g} GFLOP/s")

@@ -25,14 +25,23 @@ linear forms in the monomials of q:
 part with λ = 1 (its Pw the PSD factor of the condensed membrane energy, weighted 2 on
 off-diagonal pairs); the large-deflection plate (``wingstore.structure.large_deflection``)
 has an indefinite quartic (the eigen-split of its Gram matrix) and a sextic.  The force is
-F = ∂V/∂q: for a batch two GEMMs per degree (S = η Pwᵀ, then T = (λ S) Pw, the
-coefficients of ∂V/∂η) and a scatter through ∂η/∂q.  The slaved in-plane motion of the
+F = ∂V/∂q: for a batch one GEMM per degree with the symmetric matrix of the weighted forms,
+T = η K4, K4 = Pwᵀ diag(λ) Pw (the coefficients ∂V/∂η; fewer products than the two GEMMs
+through the forms for every model here, and one wider BLAS call), and a scatter through ∂η/∂q;
+the sextic likewise with K6 = P6ᵀ diag(μ) P6.  The slaved in-plane motion of the
 large-deflection plate adds the kinetic energy T_NL = 2 Σ_m (q̇ᵀ S_m q)², i.e. the mass
 ΔM(q) = 4 Σ_m (S_m q)(S_m q)ᵀ and the generalised inertia force
 
     f_I = −[ΔM(q) q̈ + 4 Σ_m (S_m q)(q̇ᵀ S_m q̇)] = −4 Σ_m (S_m q) [(S_m q)·q̈ + (S_m q̇)·q̇],
 
-evaluated with the velocity and acceleration of the step (``wingstore.analysis.engine``).
+evaluated with the velocity and acceleration of the step (``wingstore.analysis.engine``).  Its pair
+coefficients 4 Σ_m c_m S_m join the quartic's in the same GEMM (the rows [η | ρ], ρ the pair products of
+c_m = Σ_p S_m[p] ρ_p, against [K4; 4 Suᵀ Su D], D halving the diagonal pairs), so one scatter serves both.
+
+One compiled specialisation per plate theory: the parts a theory lacks are ``None`` in its
+:class:`PlateLaw` (``Kq`` without any plate nonlinearity, ``K6`` and ``inertia`` for the von Kármán
+plate), and numba prunes the code that reads them, so a run compiles (or loads from its cache) only the law
+of the theory it uses.
 """
 
 from __future__ import annotations
@@ -65,6 +74,9 @@ class PlateLaw(NamedTuple):
     N: int
     has_sextic: bool
     has_inertia: bool
+    Kq: np.ndarray | None  #: (npair or 2 npair, npair) [K4; 4 Suᵀ Su D] (the pair coefficients' GEMM), or None
+    K6: np.ndarray | None  #: (ntri, ntri) P6ᵀ diag(μ) P6, or None without a sextic
+    inertia: np.ndarray | None  #: Su again where the plate has the inertia, else None (selects the code)
 
 
 def plate_law(N: int, Pw=None, lam=None, P6=None, mu=None, tri=None, S=None) -> PlateLaw:
@@ -79,20 +91,30 @@ def plate_law(N: int, Pw=None, lam=None, P6=None, mu=None, tri=None, S=None) -> 
     S = np.zeros((0, N, N)) if S is None else np.asarray(S, float)
     rS = S.shape[0]
     Su = S[:, iu, ju]
+    has_sextic, has_inertia = P6.shape[0] > 0, rS > 0
+    Kq = None
+    if Pw.shape[0] > 0 or has_inertia:
+        Kq = (Pw.T * lam) @ Pw
+        if has_inertia:
+            Kq = np.vstack([Kq, 4.0 * (Su.T @ Su) * np.where(iu == ju, 0.5, 1.0)])
+        Kq = np.ascontiguousarray(Kq)
+    K6 = np.ascontiguousarray((P6.T * mu) @ P6) if has_sextic else None
     return PlateLaw(PwT=np.ascontiguousarray(Pw.T), Pw=np.ascontiguousarray(Pw), lam=np.ascontiguousarray(lam),
                     iu=iu.astype(np.int64), ju=ju.astype(np.int64), P6T=np.ascontiguousarray(P6.T),
                     P6=np.ascontiguousarray(P6), mu=np.ascontiguousarray(mu), tri=np.ascontiguousarray(tri),
                     SuT=np.ascontiguousarray(Su.T), Su=np.ascontiguousarray(Su),
                     ST=np.ascontiguousarray(S.reshape(rS * N, N).T), S2=np.ascontiguousarray(S.reshape(rS, N * N)),
-                    N=int(N), has_sextic=P6.shape[0] > 0, has_inertia=rS > 0)
+                    N=int(N), has_sextic=has_sextic, has_inertia=has_inertia, Kq=Kq, K6=K6,
+                    inertia=np.ascontiguousarray(Su) if has_inertia else None)
 
 
 def force_work(law, k: int) -> tuple:
-    """Work arrays of :func:`nonlinear_force_rows` for ``k`` rows."""
-    r4, npair = law.Pw.shape
-    r6, ntri = law.P6.shape
-    rS = law.Su.shape[0]
-    return tuple(np.empty((k, m)) for m in (npair, r4, npair, ntri, r6, ntri, rS, npair))
+    """Work arrays of :func:`nonlinear_force_rows` for ``k`` rows: the monomial rows, the pair coefficients, the
+    triples and their coefficients."""
+    npair = law.iu.size
+    ntri = law.tri.shape[0]
+    m = 0 if law.Kq is None else law.Kq.shape[0]
+    return tuple(np.empty((k, c)) for c in (m, npair, ntri, ntri))
 
 
 def jacobian_work(law) -> tuple:
@@ -105,7 +127,7 @@ def jacobian_work(law) -> tuple:
             np.empty(rS * N), np.empty(rS * N), np.empty(rS * N), np.empty(rS))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def freeplay_force(x, gap, k, literal):
     """Spring force f_s(x_s) [N] for relative deflection ``x`` [m], gap δ [m], stiffness k [N/m]."""
     if literal:
@@ -113,79 +135,86 @@ def freeplay_force(x, gap, k, literal):
     return k * (x - min(max(x, -gap), gap))
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def freeplay_slope(x, gap, k):
     """df_s/dx_s (the kink taken one-sided: 0 at |x| = δ)."""
     return k if abs(x) > gap else 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
+def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
+    """out[:, :N] −= the force of the pair coefficients t = [η | ρ] Kq (the quartic and the inertia).
+
+    The pairs in ``np.triu_indices(N)`` order, walked as i ≤ l (unit-stride loops, no index tables)."""
+    if Kq is None:
+        return
+    k = xi.shape[0]
+    npair = N * (N + 1) // 2
+    for j in range(k):
+        x, row = xi[j], mono[j]
+        p = 0
+        for i in range(N):
+            xj = x[i]
+            for l in range(i, N):
+                row[p] = xj * x[l]
+                p += 1
+    if inertia is not None:
+        # ρ_p: the pair products of c_m = qᵀ S_m q̈ + q̇ᵀ S_m q̇ = Σ_p S_m[i, l] ρ_p
+        for j in range(k):
+            x, v, w, row = xi[j], xd[j], xa[j], mono[j]
+            p = npair
+            for i in range(N):
+                row[p] = x[i] * w[i] + v[i] * v[i]
+                p += 1
+                for l in range(i + 1, N):
+                    row[p] = x[i] * w[l] + x[l] * w[i] + 2.0 * v[i] * v[l]
+                    p += 1
+    np.dot(mono, Kq, t)  # ∂V/∂η and the inertia's 4 Σ_m c_m S_m (diagonal pairs halved)
+    for j in range(k):
+        x, tr, o = xi[j], t[j], out[j]
+        p = 0
+        for i in range(N):
+            xj = x[i]
+            acc = 2.0 * tr[p] * xj
+            p += 1
+            for l in range(i + 1, N):
+                c = tr[p]
+                acc += c * x[l]
+                o[l] -= c * xj
+                p += 1
+            o[i] -= acc
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _sextic_force(xi, K6, tri, zeta, t6, out):
+    """out[:, :N] −= ∂V6/∂q with the coefficients t6 = ζ K6 of the triples."""
+    if K6 is None:
+        return
+    k = xi.shape[0]
+    ntri = tri.shape[0]
+    for j in range(k):
+        for r in range(ntri):
+            zeta[j, r] = xi[j, tri[r, 0]] * xi[j, tri[r, 1]] * xi[j, tri[r, 2]]
+    np.dot(zeta, K6, t6)  # ∂V/∂ζ
+    for j in range(k):
+        for r in range(ntri):
+            a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
+            w = t6[j, r]
+            out[j, a] -= w * xi[j, b] * xi[j, c]
+            out[j, b] -= w * xi[j, a] * xi[j, c]
+            out[j, c] -= w * xi[j, a] * xi[j, b]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def add_plate_force(xi, xd, xa, law, out, work):
     """out[:, :N] += the plate's nonlinear generalised force −∂V/∂q + f_I for the rows q = xi[:, :N] with
     velocities ``xd`` and accelerations ``xa`` (used by the inertia part only); ``work`` from :func:`force_work`."""
-    eta, s, t, zeta, s6, t6, u, v = work
-    k = xi.shape[0]
-    iu, ju = law.iu, law.ju
-    npair = iu.size
-    if law.Pw.shape[0] > 0:
-        for j in range(k):
-            for p in range(npair):
-                eta[j, p] = xi[j, iu[p]] * xi[j, ju[p]]
-        np.dot(eta, law.PwT, s)
-        for j in range(k):
-            for m in range(s.shape[1]):
-                s[j, m] *= law.lam[m]
-        np.dot(s, law.Pw, t)  # ∂V/∂η
-        for j in range(k):
-            for p in range(npair):
-                i, l = iu[p], ju[p]
-                c = t[j, p]
-                if i == l:
-                    out[j, i] -= 2.0 * c * xi[j, i]
-                else:
-                    out[j, i] -= c * xi[j, l]
-                    out[j, l] -= c * xi[j, i]
-    if law.has_sextic:  # as the quartic: two GEMMs over the rows (plain loops measured 3x slower per row)
-        tri = law.tri
-        r6, ntri = law.P6.shape
-        for j in range(k):
-            for r in range(ntri):
-                zeta[j, r] = xi[j, tri[r, 0]] * xi[j, tri[r, 1]] * xi[j, tri[r, 2]]
-        np.dot(zeta, law.P6T, s6)
-        for j in range(k):
-            for m in range(r6):
-                s6[j, m] *= law.mu[m]
-        np.dot(s6, law.P6, t6)  # ∂V/∂ζ
-        for j in range(k):
-            for r in range(tri.shape[0]):
-                a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
-                w = t6[j, r]
-                out[j, a] -= w * xi[j, b] * xi[j, c]
-                out[j, b] -= w * xi[j, a] * xi[j, c]
-                out[j, c] -= w * xi[j, a] * xi[j, b]
-    if law.has_inertia:
-        # c_m = qᵀ S_m q̈ + q̇ᵀ S_m q̇ = Σ_p S_m[i, j] ρ_p, then W = Σ_m c_m S_m (its pairs), f_I = −4 W q
-        for j in range(k):
-            for p in range(npair):
-                i, l = iu[p], ju[p]
-                if i == l:
-                    t[j, p] = xi[j, i] * xa[j, i] + xd[j, i] * xd[j, i]
-                else:
-                    t[j, p] = xi[j, i] * xa[j, l] + xi[j, l] * xa[j, i] + 2.0 * xd[j, i] * xd[j, l]
-        np.dot(t, law.SuT, u)
-        np.dot(u, law.Su, v)
-        for j in range(k):
-            for p in range(npair):
-                i, l = iu[p], ju[p]
-                c = 4.0 * v[j, p]
-                if i == l:
-                    out[j, i] -= c * xi[j, i]
-                else:
-                    out[j, i] -= c * xi[j, l]
-                    out[j, l] -= c * xi[j, i]
+    mono, t, zeta, t6 = work
+    _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, mono, t, out)
+    _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _forms_transposed(P, s, t):
     """t = Pᵀ s (the coefficients ∂V/∂(monomial) of weighted squares of the forms P)."""
     for p in range(P.shape[1]):
@@ -195,7 +224,7 @@ def _forms_transposed(P, s, t):
         t[p] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _subtract_weighted_gram(w, B, N, Jq):
     """Jq[:N, :N] -= Bᵀ diag(w) B (the Gauss–Newton part of the Hessian of ½ Σ w_m s_m²)."""
     for i in range(N):
@@ -206,7 +235,7 @@ def _subtract_weighted_gram(w, B, N, Jq):
             Jq[i, l] -= acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
     """Add the plate force's derivatives at one row to Jq = ∂f/∂q, Jv = ∂f/∂q̇, Ja = ∂f/∂q̈ ((n_dof, n_dof), the
     q block); ``work`` from :func:`jacobian_work`."""
@@ -304,7 +333,7 @@ def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
                 Jq[i, l] -= 4.0 * (sw_ + ua)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_spring, out, work):
     """out = f_NL = plate force (−∂V/∂q + f_I) − a f_s(aᵀξ) for the rows of ``xi`` (k, n_dof), velocities ``xd``
     and accelerations ``xa`` (same shape; read only with the inertia part).
@@ -316,8 +345,10 @@ def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_
     for j in range(k):
         for i in range(nd):
             out[j, i] = 0.0
-    if has_plate:
-        add_plate_force(xi, xd, xa, law, out, work)
+    if has_plate:  # add_plate_force's two parts called here directly (one level less to compile)
+        mono, t, zeta, t6 = work
+        _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, mono, t, out)
+        _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
     if has_spring:
         for j in range(k):
             x = 0.0
@@ -328,7 +359,7 @@ def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_
                 out[j, i] -= f * a[j, i]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def nonlinear_jacobian_row(xi, xd, xa, a, gap, law, k_s, has_plate, has_spring, Jq, Jv, Ja, work):
     """∂f_NL/∂ξ, ∂f_NL/∂ξ̇ and ∂f_NL/∂ξ̈ ((n_dof, n_dof) each, overwritten) at one row; ``work`` from
     :func:`jacobian_work`."""

@@ -50,7 +50,10 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from ..forcelaws import PlateLaw, force_work, nonlinear_force_rows
 from ..threads import one_blas_thread
@@ -61,6 +64,28 @@ __all__ = ["LANES", "Problem", "State", "new_state", "march", "advance", "counte
 LANES = 64
 #: recorded channels: w_tip/h, ẇ_tip/h [1/s], β [deg], β̇ [deg/s], acceleration at (c, c/2) [m/s²]
 CHANNELS = ("tip", "tip_rate", "beta", "beta_rate", "accel")
+
+
+#: the kernel's stages, timed when ``Problem.profile`` is set (:func:`stage_split`)
+STAGES = ("aerodynamics", "solve", "force", "record")
+
+
+@intrinsic
+def _cycles(typingctx):
+    """The processor's cycle counter (``llvm.readcyclecounter``): the stage timers' clock."""
+    def codegen(context, builder, signature, args):
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.IntType(64), []),
+                                            "llvm.readcyclecounter")
+        return builder.call(fn, [])
+    return types.int64(), codegen
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _tick(cycles, stage, since):
+    """Add the cycles from ``since`` to now to ``stage``; returns now."""
+    now = _cycles()
+    cycles[stage] += now - since
+    return now
 
 
 class Problem(NamedTuple):
@@ -97,6 +122,7 @@ class Problem(NamedTuple):
     record_every: int
     corrections: int
     newton_iterations: int
+    profile: bool = False  #: accumulate the cycles of each stage (:data:`STAGES`) in ``State.cycles``
 
 
 class State(NamedTuple):
@@ -116,9 +142,10 @@ class State(NamedTuple):
     has_lu: np.ndarray  #: (U, L) whether it exists
     rprev: np.ndarray  #: (U, L) the lane's last Newton residual
     X_end: np.ndarray  #: (C, n) state at each case's last step (or where it diverged)
+    cycles: np.ndarray  #: (4,) int64 processor cycles per stage (:data:`STAGES`) when ``Problem.profile`` is set
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _lu_factor(M, piv):
     """LU factorisation in place with partial pivoting (row swaps in ``piv``) of a small dense M.
 
@@ -146,7 +173,7 @@ def _lu_factor(M, piv):
                     M[i, j] -= m * M[k, j]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _lu_solve(M, piv, r, out):
     """out = M⁻¹ r from :func:`_lu_factor`'s M and piv (r is overwritten)."""
     n = r.size
@@ -163,29 +190,26 @@ def _lu_solve(M, piv, r, out):
         out[i] = acc / (M[i, i] if M[i, i] != 0.0 else 1e-300)
 
 
-@njit(cache=True, nogil=True)
-def _step_state(p, u, lane, j, x, xlin, sv, dh, di, d0, off, nd, q, qv, qa, ag, gg):
-    """Row j of the step's state under a trial force f: the midpoint displacements ``q``, velocities ``qv`` and
-    the accelerations ``qa`` = (ξ̇ⁿ⁺¹ − ξ̇ⁿ)/Δt, with the lane's spring vector and gap.
+@njit(cache=True, nogil=True, error_model="numpy")
+def _trial(j, lane, sv, G, dh, di, bd, bv, ba, idt, nd, q, qv, qa, inertia):
+    """Row j of the step's state under a trial force f: the midpoint displacements ``q`` and, where the plate has
+    the inertia (``inertia`` not None, else that code is not compiled), the velocities ``qv`` and accelerations
+    ``qa`` = (ξ̇ⁿ⁺¹ − ξ̇ⁿ)/Δt.
 
-    ``sv`` (2 nd) is [Γ_v f | Γ_d f] (the structural rows of Γ f, formed in :func:`advance`); ``dh`` > 0 adds
-    ``dh`` × the trial force's component ``di`` (a difference quotient of the Newton matrix)."""
-    c = p.unit_cases[u, lane]
-    g = p.lane_group[u, lane]
-    G = p.GsT[g]
-    idt = 1.0 / p.dts[g]
-    for i in range(nd):
-        av = sv[i]
-        ad = sv[nd + i]
-        if dh != 0.0:
-            av += dh * G[di, i]
-            ad += dh * G[di, nd + i]
-        q[j, i] = 0.5 * (x[lane, d0 + i] + xlin[lane, d0 + i] + ad)
-        vn = xlin[lane, off + i] + av
-        qv[j, i] = 0.5 * (x[lane, off + i] + vn)
-        qa[j, i] = (vn - x[lane, off + i]) * idt
-        ag[j, i] = p.A[c, i]
-    gg[j] = p.gaps[c]
+    ``sv`` (2 nd) is [Γ_v f | Γ_d f] (the structural rows of Γ f), ``bd``, ``bv``, ``ba`` the lane's parts of the
+    step that do not depend on f; ``dh`` ≠ 0 adds ``dh`` × the trial force's component ``di`` (a difference
+    quotient of the Newton matrix; ``G`` the lane's Γ_sᵀ)."""
+    if dh == 0.0:
+        for i in range(nd):
+            q[j, i] = bd[lane, i] + 0.5 * sv[nd + i]
+    else:
+        for i in range(nd):
+            q[j, i] = bd[lane, i] + 0.5 * (sv[nd + i] + dh * G[di, nd + i])
+    if inertia is not None:
+        for i in range(nd):
+            av = sv[i] + dh * G[di, i]
+            qv[j, i] = bv[lane, i] + 0.5 * av
+            qa[j, i] = ba[lane, i] + av * idt
 
 
 def work_arrays(p: Problem) -> tuple:
@@ -194,7 +218,7 @@ def work_arrays(p: Problem) -> tuple:
     return force_work(p.law, p.unit_cases.shape[1]), force_work(p.law, p.GamT.shape[1])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance(p, s, units, max_steps, work, jwork):
     """Advance each unit of ``units`` by up to ``max_steps`` steps (or until all its lanes end); ``work``, ``jwork``
     from :func:`work_arrays` (one pair per thread).
@@ -219,7 +243,13 @@ def advance(p, s, units, max_steps, work, jwork):
     gg = np.empty(L)
     fk = np.empty((L, nd))
     act = np.empty(L, dtype=np.int64)
-    eta, s4, t4, z6, s6, t6, uu, vv = work
+    mono, tq, z6, t6 = work
+    bd = np.empty((L, nd))
+    bv = np.empty((L, nd))
+    ba = np.empty((L, nd))
+    inertia = p.law.inertia
+    stage = np.arange(4)  # the stages' indices (variables, not literals: one compiled _tick)
+    zero = stage[0]
     # Newton's work arrays (the rows of the difference quotients)
     qJ = np.empty((nd, nd))
     qvJ = np.empty((nd, nd))
@@ -247,17 +277,27 @@ def advance(p, s, units, max_steps, work, jwork):
             if not running:
                 break
             st += 1
+            tc = _cycles() if p.profile else 0
             for b in range(p.n_blocks[u]):
                 lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
                 np.dot(x[lo:hi], p.PhiT[p.block_group[u, b]], xlin[lo:hi])
-            # predictor f = 2 f^{n-1/2} - f^{n-3/2}
+            if p.profile:
+                tc = _tick(s.cycles, stage[0], tc)
+            # predictor f = 2 f^{n-1/2} - f^{n-3/2}; the parts of the step's state that do not depend on f
             k = 0
             for lane in range(L):
+                if not alive[lane]:
+                    for i in range(nd):
+                        f[lane, i] = 0.0
+                    continue
+                act[k] = lane
+                k += 1
+                idt = 1.0 / p.dts[p.lane_group[u, lane]]
                 for i in range(nd):
-                    f[lane, i] = 2.0 * F1[lane, i] - F2[lane, i] if alive[lane] else 0.0
-                if alive[lane]:
-                    act[k] = lane
-                    k += 1
+                    f[lane, i] = 2.0 * F1[lane, i] - F2[lane, i]
+                    bd[lane, i] = 0.5 * (x[lane, d0 + i] + xlin[lane, d0 + i])
+                    bv[lane, i] = 0.5 * (x[lane, off + i] + xlin[lane, off + i])
+                    ba[lane, i] = (xlin[lane, off + i] - x[lane, off + i]) * idt
             # Up to ``corrections + 1`` fixed-point iterations f = f_NL(state of the step under f), then Newton's
             # method on the force, in lock-step over the lanes not yet converged,
             # r(f) = f − f_NL(ξ_mid(f), ξ̇_mid(f), ξ̈(f)) = 0, started from the last iterate. One evaluation site for
@@ -282,10 +322,19 @@ def advance(p, s, units, max_steps, work, jwork):
                             for i in range(2 * nd):
                                 S2[lane, i] += fl * Gs[l, i]
                 for j in range(k):
-                    _step_state(p, u, act[j], j, x, xlin, S2[act[j]], 0.0, j, d0, off, nd, q, qv, qa, ag, gg)
+                    lane = act[j]
+                    g = p.lane_group[u, lane]
+                    _trial(j, lane, S2[lane], p.GsT[g], 0.0, zero, bd, bv, ba, 1.0 / p.dts[g], nd, q, qv, qa, inertia)
+                    c = p.unit_cases[u, lane]
+                    for i in range(nd):
+                        ag[j, i] = p.A[c, i]
+                    gg[j] = p.gaps[c]
+                if p.profile:
+                    tc = _tick(s.cycles, stage[1], tc)
                 nonlinear_force_rows(q[:k], qv[:k], qa[:k], ag[:k], gg[:k], p.law, p.k_s, p.literal, p.has_plate,
-                                     p.has_spring, fk[:k], (eta[:k], s4[:k], t4[:k], z6[:k], s6[:k], t6[:k],
-                                                            uu[:k], vv[:k]))
+                                     p.has_spring, fk[:k], (mono[:k], tq[:k], z6[:k], t6[:k]))
+                if p.profile:
+                    tc = _tick(s.cycles, stage[2], tc)
                 kk = 0
                 for j in range(k):
                     lane = act[j]
@@ -322,11 +371,19 @@ def advance(p, s, units, max_steps, work, jwork):
                         # one call, step √ε × the force scale): the step's state is linear in f, so this carries
                         # the stiffness, damping and inertia parts alike
                         hf = 1.5e-8 * big
+                        g = p.lane_group[u, lane]
                         for i in range(nd):  # S2[lane] still holds Γ_s f at the evaluated force fo
-                            _step_state(p, u, lane, i, x, xlin, S2[lane], hf, i, d0, off, nd, qJ, qvJ, qaJ, agJ,
-                                        ggJ)
+                            _trial(i, lane, S2[lane], p.GsT[g], hf, i, bd, bv, ba, 1.0 / p.dts[g], nd, qJ, qvJ, qaJ,
+                                   inertia)
+                            for l in range(nd):
+                                agJ[i, l] = p.A[c, l]
+                            ggJ[i] = p.gaps[c]
+                        if p.profile:
+                            tc = _tick(s.cycles, stage[1], tc)
                         nonlinear_force_rows(qJ, qvJ, qaJ, agJ, ggJ, p.law, p.k_s, p.literal, p.has_plate,
                                              p.has_spring, fJ, jwork)
+                        if p.profile:
+                            tc = _tick(s.cycles, stage[2], tc)
                         s.work[c, 1] += 1
                         Ml = LU[lane]
                         for i in range(nd):
@@ -342,12 +399,16 @@ def advance(p, s, units, max_steps, work, jwork):
                     kk += 1
                 k = kk
                 it += 1
+                if p.profile:
+                    tc = _tick(s.cycles, stage[1], tc)
                 if not newton and it > p.corrections:
                     newton = True  # the Newton iterations count from 0
                     it = 0
             for b in range(p.n_blocks[u]):
                 lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
                 np.dot(f[lo:hi], p.GamT[p.block_group[u, b]], gf[lo:hi])
+            if p.profile:
+                tc = _tick(s.cycles, stage[0], tc)
             for lane in range(L):
                 if not alive[lane]:
                     continue
@@ -397,6 +458,8 @@ def advance(p, s, units, max_steps, work, jwork):
                     alive[lane] = False
                     for i in range(n):
                         s.X_end[c, i] = x[lane, i]
+            if p.profile:
+                tc = _tick(s.cycles, stage[3], tc)
         s.step[u] = st
 
 
@@ -419,7 +482,8 @@ def new_state(p: Problem, X0: np.ndarray, F0: np.ndarray, rec0: np.ndarray) -> S
                  status=np.zeros(C, dtype=np.int64), last=np.zeros(C, dtype=np.int64),
                  work=np.zeros((C, 2), dtype=np.int64), X_end=X0.copy(),
                  LU=np.zeros((U, L, nd, nd)), PIV=np.zeros((U, L, nd), dtype=np.int64),
-                 has_lu=np.zeros((U, L), dtype=np.bool_), rprev=np.zeros((U, L)))
+                 has_lu=np.zeros((U, L), dtype=np.bool_), rprev=np.zeros((U, L)),
+                 cycles=np.zeros(len(STAGES), dtype=np.int64))
 
 
 def _threads() -> int:
@@ -501,20 +565,22 @@ def counted_flops(p: Problem, s: State, cases_steps: int) -> float:
     """Floating-point operations the kernel did, from its own counters.
 
     Per case-step: Φx (2n²) and the update with Γf (2 n nd).  Per force evaluation: the step's state (4 nd²),
-    the spring (4 nd) and the plate law — its products (npair), the two GEMMs (4 r4 npair) and the scatter
-    (4 npair); the sextic likewise over its triples; the inertia's two GEMMs (4 N rS N) and loops (6 rS N).
-    Per Newton matrix: nd force evaluations (its difference quotients), 2 nd² to form it and its LU
-    factorisation (2/3 nd³); every Newton iteration's solve (2 nd²) is counted with it.
+    the spring (4 nd) and the plate law — its pair products (npair; with the inertia 8 npair more), the GEMM of
+    the pair coefficients (2 m npair, m = npair or 2 npair) and the scatter (4 npair); the sextic likewise over
+    its triples (2 ntri, 2 ntri², 6 ntri).  Per Newton matrix: nd force evaluations (its difference quotients),
+    2 nd² to form it and its LU factorisation (2/3 nd³); every Newton iteration's solve (2 nd²) is counted
+    with it.
     """
     n = p.PhiT.shape[1]
     nd = p.GamT.shape[1]
-    N = p.N
     law = p.law
-    r4, npair = law.Pw.shape if p.has_plate else (0, 0)
-    r6, ntri = law.P6.shape if p.has_plate else (0, 0)
-    rS = law.ST.shape[1] // N if p.has_plate else 0
+    per_eval = 4 * nd * nd + 4 * nd
+    if p.has_plate and law.Kq is not None:
+        m, npair = law.Kq.shape
+        per_eval += npair + 2 * m * npair + 4 * npair + (8 * npair if law.inertia is not None else 0)
+    if p.has_plate and law.K6 is not None:
+        ntri = law.K6.shape[0]
+        per_eval += 2 * ntri + 2 * ntri * ntri + 6 * ntri
     evals, jacs = s.work.sum(axis=0)
-    per_eval = 4 * nd * nd + 4 * nd + npair + 4 * r4 * npair + 4 * npair + 2 * ntri + 4 * r6 * ntri + 6 * ntri \
-        + 4 * N * rS * N + 6 * rS * N
     per_jac = nd * per_eval + 2 * nd * nd + 2 * nd**3 / 3 + 2 * nd * nd
     return float(cases_steps * (2 * n * n + 2 * n * nd) + evals * per_eval + jacs * per_jac)
