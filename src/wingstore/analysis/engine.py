@@ -30,6 +30,12 @@ of many speeds with few cases each — the paper's — runs with full-width forc
 products, not one narrow unit per speed.  Groups are ordered by speed so a unit's lanes need similar
 numbers of steps (Δt = Δx/U).
 
+Specialisation.  The kernel is compiled once per plate theory, on first use: the parts of the plate law a
+theory lacks are ``None`` in its :class:`~wingstore.forcelaws.PlateLaw`, a different type to numba, which prunes
+the code that would read them (the von Kármán kernel holds no sextic and no inertia, and nothing of the
+large-deflection kernel is compiled or loaded by a von Kármán run).  With ``Problem.profile`` the kernel adds the
+processor cycles of its stages (:data:`STAGES`) to ``State.cycles`` (``benchmarks/run.py`` prints the split).
+
 Time slices.  :func:`march` advances every unit by a slice of steps per call of the
 compiled kernel (``nogil``), the units of a slice spread over threads, the slice
 length adapted to ~0.25 s; between slices it reports progress and can be
