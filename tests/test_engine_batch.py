@@ -38,12 +38,24 @@ def test_lane_alone_equals_lane_in_a_mixed_batch(name):
 
 _PROBE = """
 import json
-from wingstore.analysis import engine
+from numba.core import types
 from wingstore import forcelaws
+from wingstore.analysis import engine
 from wingstore.analysis.simulate import simulate
 from wingstore.config import Case, ModelConfig
 simulate([Case(store_span=0.68, speed=25.0)], config=ModelConfig.preset("converged"), duration=0.02)
-print(json.dumps({"advance": len(engine.advance.signatures),
+
+
+def parts(sig):
+    for t in sig:
+        if isinstance(t, types.BaseNamedTuple) and "law" in t.fields:
+            t = t.types[t.fields.index("law")]
+        if isinstance(t, types.BaseNamedTuple) and "K6" in t.fields:
+            yield [str(t.types[t.fields.index(k)]) for k in ("K6", "inertia")]
+
+
+laws = [x for d in (engine.advance, forcelaws.nonlinear_force_rows) for sig in d.signatures for x in parts(sig)]
+print(json.dumps({"advance": len(engine.advance.signatures), "laws": laws,
                   "sextic_K6": [str(s[1]) for s in forcelaws._sextic_force.signatures],
                   "pair_inertia": [str(s[4]) for s in forcelaws._pair_force.signatures]}))
 """
@@ -56,6 +68,7 @@ def test_von_karman_run_compiles_nothing_of_the_large_deflection_law():
     out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, check=True)
     sigs = json.loads(out.stdout.strip().splitlines()[-1])
     assert sigs["advance"] == 1
-    # _pair_force(xi, xd, xa, Kq, inertia, ...) and _sextic_force(xi, K6, ...): the inertia and K6 typed none
-    assert sigs["pair_inertia"] == ["none"]
-    assert sigs["sextic_K6"] == ["none"]
+    # the plate law in every signature of the kernel and of the force rows: the sextic and the inertia typed none
+    assert sigs["laws"] and all(p == ["none", "none"] for p in sigs["laws"])
+    # and the law's parts, where compiled on their own (a cache hit loads them inside the kernel instead)
+    assert set(sigs["pair_inertia"]) <= {"none"} and set(sigs["sextic_K6"]) <= {"none"}
