@@ -23,20 +23,21 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Case, ConfigError, InitialCondition, Integrator, ModelConfig
+from ..config import (MAX_SPEED, Case, ConfigError, InitialCondition, Integrator, ModelConfig,
+                      check_divergence_bound, check_value)
 from ..coupling import DiscreteSystem, discrete_system
 from ..model import AeroelasticModel, build_model
 from ..nonlinear import NonlinearForces, forces_of
+from ..sizes import memory_limit
 from ..threads import one_blas_thread
 from . import engine
 
 __all__ = ["Case", "InitialCondition", "TimeHistories", "simulate", "simulate_reference", "STEPS_PER_PERIOD",
-           "min_resolved_speed"]
+           "min_resolved_speed", "check_speed"]
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,8 @@ class TimeHistories:
     final_state: np.ndarray | None = None  #: (cases, n) state at the end of each record
     lyapunov: np.ndarray | None = None  #: (cases,) largest Lyapunov exponent [1/s] (``wingstore.analysis.lyapunov``)
     lyapunov_error: np.ndarray | None = None  #: (cases,) its standard error [1/s]
+    lyapunov_rounds: np.ndarray | None = None  #: (cases,) renormalisations the estimate used (its minimum:
+    #: ``wingstore.analysis.lyapunov.MIN_ROUNDS``; fewer give NaN)
 
     def __len__(self) -> int:
         return len(self.cases)
@@ -119,11 +122,25 @@ def min_resolved_speed(model: AeroelasticModel) -> float:
     return STEPS_PER_PERIOD * model.wing.lattice.geometry.dx * f4
 
 
-def _memory_limit() -> int:
-    try:
-        return int(0.5 * os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
-    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
-        return 8 << 30
+def check_speed(model: AeroelasticModel, speed: float, name: str = "speed") -> None:
+    """Refuse an airspeed [m/s] the discrete system of ``model`` does not represent: beyond the incompressible
+    lattice (Mach 0.3, :data:`~wingstore.config.MAX_SPEED`) or with Δt = Δx/U too long to resolve the structure
+    (fewer than :data:`STEPS_PER_PERIOD` steps per period of the fourth wing/store mode).
+
+    The march and the harmonic balance of ``wingstore.analysis.branches`` (the same map) apply it; ``name`` is
+    the parameter the message names.
+    """
+    if not (isinstance(speed, (int, float)) and math.isfinite(speed) and 0 < speed <= MAX_SPEED):
+        raise ConfigError(f"{name}: U = {speed!r} m/s must lie in (0, {MAX_SPEED:g}] m/s (the lattice is "
+                          "incompressible: Mach <= 0.3)")
+    u_min = min_resolved_speed(model)
+    if speed < u_min:
+        dt = model.wing.lattice.geometry.dx / speed
+        f = model.structure.natural_frequencies()[0]
+        f4 = float(f[min(3, f.size - 1)])
+        raise ConfigError(f"{name}: U = {speed:g} m/s gives dt = {dt:.3g} s, {1 / (f4 * dt):.2g} steps per "
+                          f"period of wing/store mode {min(4, f.size)} ({f4:.1f} Hz); the march needs >= "
+                          f"{STEPS_PER_PERIOD} (U >= {u_min:.2f} m/s)")
 
 
 def _gib(n: float) -> str:
@@ -138,26 +155,42 @@ class _Group:
     index: list  # case indices
 
 
-def _groups(cases, config: ModelConfig, integrator: Integrator) -> list[_Group]:
+def _groups(cases, config: ModelConfig, integrator: Integrator, configs=None) -> list[_Group]:
     groups: dict = {}
     for i, c in enumerate(cases):
-        key = (c.store_span, float(c.speed))
+        cfg = config if configs is None else configs[i]
+        key = (c.store_span, float(c.speed), cfg)
         if key not in groups:
-            model = build_model(config.with_store_span(c.store_span))
-            u_min = min_resolved_speed(model)
-            if c.speed < u_min:
-                dt = model.wing.lattice.geometry.dx / c.speed
-                f = model.structure.natural_frequencies()[0]
-                f4 = float(f[min(3, f.size - 1)])
-                raise ConfigError(f"speed: U = {c.speed:g} m/s gives dt = {dt:.3g} s, {1 / (f4 * dt):.2g} steps per "
-                                  f"period of wing/store mode {min(4, f.size)} ({f4:.1f} Hz); the march needs >= "
-                                  f"{STEPS_PER_PERIOD} (U >= {u_min:.2f} m/s)")
+            model = build_model(cfg.with_store_span(c.store_span))
+            check_speed(model, c.speed)
             groups[key] = _Group(model, discrete_system(model, c.speed, linear_spring=False),
                                  forces_of(model, integrator.plate_nonlinearity, integrator.cubic_tol), [])
         groups[key].index.append(i)
-    # by speed (so a work unit's lanes need similar numbers of steps), then store span
+    # by speed (so a work unit's lanes need similar numbers of steps), then store span (stable: first seen first)
     return sorted(groups.values(), key=lambda g: (g.system.speed, g.model.config.store.span_fraction
                                                   if g.model.has_store else -1.0))
+
+
+def _check_configs(config: ModelConfig, configs, n: int) -> tuple | None:
+    """Per-case configurations may differ from ``config`` only where the engine keeps a value per group or per
+    case: the store's mass, inertia, spring and geometry, the air, the damping and the gap (not the wing, the
+    plate theory, the ROM or the freeplay law, which one march shares)."""
+    if configs is None:
+        return None
+    configs = tuple(configs)
+    if len(configs) != n:
+        raise ConfigError(f"configs: {len(configs)} configurations for {n} cases")
+    shared = ("planform", "plate", "lattice", "rom")
+    for k, c in enumerate(configs):
+        if not isinstance(c, ModelConfig):
+            raise ConfigError(f"configs: expected wingstore.config.ModelConfig, got {type(c).__name__}")
+        for t in shared:
+            if getattr(c, t) != getattr(config, t):
+                raise ConfigError(f"configs: case {k} has another [{t}] than config (one march shares the wing, "
+                                  "its plate law and its ROM)")
+        if c.freeplay.law != config.freeplay.law or (c.store is None) != (config.store is None):
+            raise ConfigError(f"configs: case {k} has another freeplay law or store presence than config")
+    return configs
 
 
 def _units(glist: list[_Group], lanes: int):
@@ -198,18 +231,22 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
     X0 = np.zeros((C, n))
     group_of = np.zeros(C, dtype=np.int64)
     for gi, g in enumerate(glist):
+        # a group whose store spring k differs from the march's k_s (per-case configurations): the freeplay law
+        # is homogeneous of degree one in (x, δ), so k a f(aᵀξ; δ) = k_s a' f(a'ᵀξ; δ') with a' = c a,
+        # δ' = c δ, c = √(k/k_s) — the same force, exactly, through the per-case spring vector and gap
+        c = math.sqrt(g.forces.stiffness / forces.stiffness) if forces.freeplay is not None else 1.0
         for ci in g.index:
             group_of[ci] = gi
             X0[ci] = _initial_state(g.model, g.system, cases[ci].ic)
-            gaps[ci] = cases[ci].gap_ratio * h
+            gaps[ci] = cases[ci].gap_ratio * h * c if c != 1.0 else cases[ci].gap_ratio * h
             steps[ci] = int(math.ceil(duration / g.system.dt - 1e-9))
             if g.forces.spring_vector is not None:
-                A[ci] = g.forces.spring_vector
+                A[ci] = g.forces.spring_vector * c if c != 1.0 else g.forces.spring_vector
     n_rec = int(steps.max()) // integrator.record_every + 1
     need = len(engine.CHANNELS) * 4 * C * n_rec + 8 * C * n * 4
-    if need > _memory_limit():
+    if need > memory_limit():
         raise ConfigError(f"duration: {C} case(s) x {n_rec} samples would need {_gib(need)} of records (limit "
-                          f"{_gib(_memory_limit())}, half this machine's memory); shorten duration, raise "
+                          f"{_gib(memory_limit())}, half this machine's memory); shorten duration, raise "
                           "record_every or split the batch")
     wing = glist[0].model.wing
     units = _units(glist, engine.LANES)
@@ -239,20 +276,26 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
     return p, engine.new_state(p, X0, F0, rec0), group_of
 
 
-def _validate(cases, duration: float) -> tuple:
+def _validate(cases, duration, config, integrator, lyapunov) -> tuple:
+    if isinstance(cases, (str, bytes, Case)) or not hasattr(cases, "__iter__"):
+        raise ConfigError(f"cases: expected an iterable of wingstore.config.Case, got {type(cases).__name__}")
     cases = tuple(cases)
     if not cases:
         raise ConfigError("cases: need at least one case")
     for c in cases:
         if not isinstance(c, Case):
             raise ConfigError(f"cases: expected wingstore.config.Case, got {type(c).__name__}")
-    if not (isinstance(duration, (int, float)) and math.isfinite(duration) and 0 < duration <= 3600):
-        raise ConfigError(f"duration: must be a finite number of seconds in (0, 3600] (got {duration!r})")
-    return cases
+    duration = check_value("duration", duration, "float", 0, 3600, lo_open=True, why=" s")
+    config = check_value("config", config, "ModelConfig | None") or ModelConfig()
+    integrator = check_value("integrator", integrator, "Integrator | None") or Integrator()
+    check_value("lyapunov", lyapunov, "bool")
+    check_divergence_bound(integrator, config)
+    return cases, duration, config, integrator
 
 
 def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator | None = None,
-             duration: float = 10.0, progress=None, stop=None, lyapunov: bool = False) -> TimeHistories:
+             duration: float = 10.0, progress=None, stop=None, lyapunov: bool = False,
+             configs=None) -> TimeHistories:
     """March a batch of cases at once.
 
     Parameters
@@ -271,36 +314,54 @@ def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator
         Optional ``threading.Event``: set it to end the march early (the records end where it stopped).
     lyapunov
         Also estimate each case's largest Lyapunov exponent (``wingstore.analysis.lyapunov``).
+    configs
+        Optional per-case :class:`~wingstore.config.ModelConfig` (one per case; default ``config`` for all):
+        cases with different configurations go in different groups of the one march.  They may differ from
+        ``config`` in ``[store]`` (mass, inertia, spring, geometry), ``[air]``, ``[damping]`` and the gap only.
     """
+    cases, duration, config, integrator = _validate(cases, duration, config, integrator, lyapunov)
+    for name, fun in (("progress", progress), ("stop", stop)):
+        if fun is not None and not (callable(fun) if name == "progress" else hasattr(fun, "is_set")):
+            raise ConfigError(f"{name}: expected {'a callable' if name == 'progress' else 'a threading.Event'} "
+                              f"or None, got {type(fun).__name__}")
     with one_blas_thread():
-        return _simulate(_validate(cases, duration), config or ModelConfig(), integrator or Integrator(), duration,
-                         progress, stop, lyapunov)
+        return _simulate(cases, config, integrator, duration, progress, stop, lyapunov,
+                         _check_configs(config, configs, len(cases)))
 
 
-def _simulate(cases, config, integrator, duration, progress, stop, lyapunov) -> TimeHistories:
-    lam = err = None
+def _simulate(cases, config, integrator, duration, progress, stop, lyapunov, configs=None) -> TimeHistories:
+    lam = err = rounds = None
     if lyapunov:  # each case marched with a twin (cases C..2C-1), the step solved tightly
         from .lyapunov import lyapunov_integrator, march_with_lyapunov
 
         integrator = lyapunov_integrator(integrator)
-        glist = _groups(cases, config, integrator)
+        glist = _groups(cases, config, integrator, configs)
         for g in glist:
             g.index += [ci + len(cases) for ci in g.index]
         p, s, group_of = _problem(cases + cases, glist, integrator, duration, config)
-        s, lam, err = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
+        s, lam, err, rounds = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
     else:
-        glist = _groups(cases, config, integrator)
+        glist = _groups(cases, config, integrator, configs)
         p, s, group_of = _problem(cases, glist, integrator, duration, config)
         engine.march(p, s, progress=progress, stop=stop)
     if progress is not None:
         progress(1.0)
-    return _histories(cases, glist, group_of, p, s, integrator, config, lam, err)
+    return _histories(cases, glist, group_of, p, s, integrator, config, lam, err, rounds)
 
 
-def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=None) -> TimeHistories:
+def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=None, rounds=None) -> TimeHistories:
     C = len(cases)
     n_keep = s.last[:C] + 1
     rec = s.rec[:, :C]
+    # The samples are single precision: a state finite in double precision can still overflow a channel (or
+    # a bound set beyond every physical deflection let it grow so far).  A record ends before its first
+    # non-finite sample, whatever its length, and is then ``diverged`` like one the engine stopped.
+    diverged = s.status[:C].astype(bool).copy()
+    for ci in range(C):
+        bad = np.flatnonzero(~np.isfinite(rec[:, ci, :n_keep[ci]]).all(axis=0))
+        if bad.size:
+            n_keep[ci] = bad[0]
+            diverged[ci] = True
     times = [np.arange(n_keep[[i for i in g.index if i < C]].max()) * g.system.dt * integrator.record_every
              for g in glist]
     for a in (*times, rec):
@@ -316,10 +377,10 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
     return TimeHistories(
         cases=cases, model=config.model_name, integrator=integrator, time=t_list, tip_over_h=out["tip"],
         tip_rate_over_h=out["tip_rate"], beta_deg=out["beta"], beta_rate_deg=out["beta_rate"], accel=out["accel"],
-        status=["diverged" if s.status[ci] else "ok" for ci in range(C)],
+        status=["diverged" if diverged[ci] else "ok" for ci in range(C)],
         dt=np.array([glist[group_of[ci]].system.dt for ci in range(C)]), record_every=integrator.record_every,
         first_mode_hz=f1, thickness=config.plate.thickness, chord=config.planform.root_chord, plate_theory=config.plate.theory, work=s.work[:C].copy(),
-        final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err,
+        final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err, lyapunov_rounds=rounds,
     )
 
 
