@@ -354,3 +354,22 @@ def test_the_python_api_names_the_bad_parameter(param, misuse, model_068):
     assert "\n" not in msg
     head = msg.split(":", 1)[0]
     assert head == param or head.endswith("." + param), msg
+
+
+def test_an_attachment_spacing_longer_than_any_chord_blames_e2():
+    """The Python API names the key that is wrong: no store location fits an e2 longer than the root chord."""
+    from wingstore.config import ConfigError, ModelConfig, Store
+
+    with pytest.raises(ConfigError, match=r"^store\.e2: "):
+        ModelConfig(store=Store(e2=1.0))
+    with pytest.raises(ConfigError, match=r"^store\.span_fraction: "):  # e2 fits; the location does not
+        ModelConfig(store=Store(span_fraction=0.9))
+
+
+def test_the_divergence_bound_against_the_chord_names_its_line(tmp_path):
+    from wingstore.casefile import CaseFileError, load_study
+
+    path = tmp_path / "c.toml"
+    path.write_text("[integrator]\nplate_nonlinearity = false\nmax_tip_over_h = 1e300\n")
+    with pytest.raises(CaseFileError, match=r"c\.toml:3: integrator\.max_tip_over_h: must be at most c/h"):
+        load_study(path)

@@ -282,7 +282,12 @@ def _assemble(data: dict, where) -> Study:
             why = model.planform.store_off_wing(s, st.chord_fraction, st.e2)
             if why is not None:
                 raise CaseFileError(f"{where('sweep', 'store_spans')}sweep.store_spans: {s}: {why}")
-    return Study(model=model, integrator=integrator, sweep=sweep)
+    try:
+        return Study(model=model, integrator=integrator, sweep=sweep)
+    except ConfigError as exc:  # cross-table checks name "table.key" (the divergence bound against the chord)
+        qualified = str(exc).split(":", 1)[0].strip()
+        table, _, key = qualified.partition(".")
+        raise CaseFileError(f"{where(table, key or None)}{exc}") from None
 
 
 def _parse(data: dict, where) -> dict:

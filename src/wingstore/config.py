@@ -630,6 +630,10 @@ class ModelConfig:
         if self.store is not None:
             s = self.store
             why = self.planform.store_off_wing(s.span_fraction, s.chord_fraction, s.e2)
+            longest = max(c, self.planform.tip_chord)
+            if why is not None and s.e2 >= (1 - s.chord_fraction) * longest:  # no location fits: e2 is wrong
+                _require(False, "store.e2", f"{why}: the attachment spacing e2 = {s.e2:g} m must be shorter than "
+                         f"{(1 - s.chord_fraction) * longest:.4g} m (the longest chord behind the fore attachment)")
             _require(why is None, "store.span_fraction", str(why))
         n_tri = plate_triangles(self.planform, self.plate.mesh_divisions)
         _require(n_tri <= MAX_PLATE_TRIANGLES, "plate.mesh_divisions",
