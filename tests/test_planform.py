@@ -110,7 +110,7 @@ def test_thickness_taper_uniform_is_no_taper():
     ("[planform]\ntip_chord = 0.001\n", "case.toml:2: planform.tip_chord"),
     ("[planform]\ntip_chord = 0.381\nsweep_deg = 0.0\nsemi_span = 0.05\n", "case.toml:4: planform.semi_span"),
     ("[planform]\ntip_chord = 0.381\nsemi_span = 0.762\nsweep_deg = 0.0\n[store]\nchord_fraction = 0.9\n",
-     "case.toml:5: store.span_fraction"),  # the [store] line: the stations together put it off
+     "case.toml:6: store.chord_fraction"),  # e2 fits a chord only with the fore attachment further forward
     ("[planform]\ntip_chord = 0.381\nsemi_span = 1.524\nsweep_deg = 0.0\n[lattice]\nkm = 40\n",
      "case.toml:6: lattice.km"),
     ("[[store]]\nspan_fraction = 0.29\n[[store]]\nspan_fraction = 0.5\n", "case.toml:3: store"),

@@ -357,14 +357,9 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
         ds = basin_map(inputs.model, store_span=store_span, speed=speed, gap_ratio=gap, beta0_deg=beta0_range,
                        tip0_over_h=tip0_range, grid=grid, duration=inputs.duration, integrator=inputs.integrator,
                        transient=inputs.transient, progress=lambda f: bar.update(int(100 * f) - bar.n))
-    out = {"model": inputs.model.model_name, "store_span": store_span, "speed_m_s": speed, "gap_ratio": gap,
-           "n_cases": int(ds.attrs["n_cases"]), "seconds": float(ds.attrs["seconds"]),
-           "attractors": [{"label": str(ds["label"].values[a]), "kind": str(ds["kind"].values[a]),
-                           "count": int(ds["count"].values[a]),
-                           "w_tip_rms_over_h": float(ds["attractor_w_tip_rms_over_h"].values[a]),
-                           "beta_mean_deg": float(ds["attractor_beta_mean_deg"].values[a]),
-                           "frequency_hz": float(ds["attractor_frequency_hz"].values[a])}
-                          for a in range(ds.sizes["attractor"])]}
+    from .analysis.basins import basins_to_dict
+
+    out = {"model": inputs.model.model_name, **basins_to_dict(ds)}
     if save:
         from .io.results import write_dataset
 

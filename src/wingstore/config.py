@@ -631,9 +631,12 @@ class ModelConfig:
             s = self.store
             why = self.planform.store_off_wing(s.span_fraction, s.chord_fraction, s.e2)
             longest = max(c, self.planform.tip_chord)
-            if why is not None and s.e2 >= (1 - s.chord_fraction) * longest:  # no location fits: e2 is wrong
+            if why is not None and s.e2 >= longest:  # no location fits: e2 is what is wrong
                 _require(False, "store.e2", f"{why}: the attachment spacing e2 = {s.e2:g} m must be shorter than "
-                         f"{(1 - s.chord_fraction) * longest:.4g} m (the longest chord behind the fore attachment)")
+                         f"the longest chord, {longest:.4g} m")
+            if why is not None and s.e2 >= (1 - s.chord_fraction) * longest:  # e2 fits only further forward
+                _require(False, "store.chord_fraction", f"{why}: with e2 = {s.e2:g} m the fore attachment must lie "
+                         f"less than {1 - s.e2 / longest:.3g} of the chord behind the leading edge")
             _require(why is None, "store.span_fraction", str(why))
         n_tri = plate_triangles(self.planform, self.plate.mesh_divisions)
         _require(n_tri <= MAX_PLATE_TRIANGLES, "plate.mesh_divisions",

@@ -335,16 +335,9 @@ class Basins(_Result):
 
     def to_dict(self) -> dict:
         """The keys of ``wingstore basins --json``."""
-        ds = self.dataset
-        return {"model": self.system.name, "store_span": ds.attrs["store_span"], "speed_m_s": ds.attrs["speed_m_s"],
-                "gap_ratio": ds.attrs["gap_ratio"], "n_cases": int(ds.attrs["n_cases"]),
-                "seconds": float(ds.attrs["seconds"]),
-                "attractors": [{"label": str(ds["label"].values[a]), "kind": str(ds["kind"].values[a]),
-                                "count": int(ds["count"].values[a]),
-                                "w_tip_rms_over_h": float(ds["attractor_w_tip_rms_over_h"].values[a]),
-                                "beta_mean_deg": float(ds["attractor_beta_mean_deg"].values[a]),
-                                "frequency_hz": float(ds["attractor_frequency_hz"].values[a])}
-                               for a in range(ds.sizes["attractor"])]}
+        from .analysis.basins import basins_to_dict
+
+        return {"model": self.system.name, **basins_to_dict(self.dataset)}
 
     def plot(self, ax=None):
         """The map: each initial condition coloured by the attractor it reaches."""

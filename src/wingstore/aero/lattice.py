@@ -153,19 +153,15 @@ def delta_lattice(planform: Planform, lattice: Lattice) -> LatticeGeometry:
             area.append(a)
     sy = np.column_stack([np.arange(km) * d, (np.arange(km) + 1) * d])
     arrays = [np.array(strip), np.array(xv), np.array(xc), np.array(xm), np.array(area), sy, np.full(km, c)]
+    return _geometry(d, arrays, lattice)
+
+
+def _geometry(d: float, arrays: list, lattice: Lattice) -> LatticeGeometry:
+    """The (frozen) geometry from [strip, x_vortex, x_colloc, x_centre, area, strip_y, strip_te]."""
     _freeze(*arrays)
-    return LatticeGeometry(
-        dx=d,
-        strip_y=arrays[5],
-        strip_te=arrays[6],
-        strip=arrays[0],
-        x_vortex=arrays[1],
-        x_colloc=arrays[2],
-        x_centre=arrays[3],
-        area=arrays[4],
-        wake_rows=lattice.wake_rows,
-        alpha=lattice.alpha,
-    )
+    strip, xv, xc, xm, area, sy, te = arrays
+    return LatticeGeometry(dx=d, strip_y=sy, strip_te=te, strip=strip, x_vortex=xv, x_colloc=xc, x_centre=xm,
+                           area=area, wake_rows=lattice.wake_rows, alpha=lattice.alpha)
 
 
 def planform_lattice(planform: Planform, lattice: Lattice, *, paper_delta: bool = True) -> LatticeGeometry:
@@ -202,19 +198,7 @@ def planform_lattice(planform: Planform, lattice: Lattice, *, paper_delta: bool 
     sy = np.array([[y0, y1] for y0, y1, _ in strips])
     width = (sy[:, 1] - sy[:, 0])[strip]
     arrays = [strip, x0 + 0.25 * ch, x0 + 0.75 * ch, x0 + 0.5 * ch, ch * width, sy, te]
-    _freeze(*arrays)
-    return LatticeGeometry(
-        dx=d,
-        strip_y=arrays[5],
-        strip_te=arrays[6],
-        strip=arrays[0],
-        x_vortex=arrays[1],
-        x_colloc=arrays[2],
-        x_centre=arrays[3],
-        area=arrays[4],
-        wake_rows=lattice.wake_rows,
-        alpha=lattice.alpha,
-    )
+    return _geometry(d, arrays, lattice)
 
 
 def rectangular_lattice(

@@ -34,7 +34,7 @@ from ..config import Case, InitialCondition, Integrator, ModelConfig
 from .lco import LARGE_AMPLITUDE, MIN_PERIODS, lco_metrics
 from .simulate import simulate
 
-__all__ = ["basin_map", "KINDS", "REST_TIP", "REST_PITCH"]
+__all__ = ["basin_map", "basins_to_dict", "KINDS", "REST_TIP", "REST_PITCH"]
 
 #: wing-tip rms [h] below which the wing is at rest
 REST_TIP = 1e-3
@@ -162,3 +162,16 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
         attrs=provenance(config) | {"store_span": store_span, "speed_m_s": speed, "gap_ratio": gap_ratio,
                                     "duration_s": duration, "seconds": seconds, "n_cases": len(cases)})
     return ds
+
+
+def basins_to_dict(ds) -> dict:
+    """The CLI's view of a :func:`basin_map` Dataset: its settings and one dict per attractor."""
+    return {"store_span": ds.attrs["store_span"], "speed_m_s": ds.attrs["speed_m_s"],
+            "gap_ratio": ds.attrs["gap_ratio"], "n_cases": int(ds.attrs["n_cases"]),
+            "seconds": float(ds.attrs["seconds"]),
+            "attractors": [{"label": str(ds["label"].values[a]), "kind": str(ds["kind"].values[a]),
+                            "count": int(ds["count"].values[a]),
+                            "w_tip_rms_over_h": float(ds["attractor_w_tip_rms_over_h"].values[a]),
+                            "beta_mean_deg": float(ds["attractor_beta_mean_deg"].values[a]),
+                            "frequency_hz": float(ds["attractor_frequency_hz"].values[a])}
+                           for a in range(ds.sizes["attractor"])]}
