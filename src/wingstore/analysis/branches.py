@@ -1098,11 +1098,34 @@ def continue_branch(problem: BranchProblem, start: Onset, harmonics: int = 15, s
     t = _tangent(J, t, W)
     if t @ (W * direction) < 0:
         t = -t
-    points = [BranchPoint(y=y, tangent=t, iterations=it)]
-    folds = []
-    total_it = it
     amp0 = _amplitude(hb, y)
-    A = max(1.0, amp0)
+    points, folds, stop, n_it = _advance(hb, BranchPoint(y=y, tangent=t, iterations=it), W, (lo, hi),
+                                         max_points=max_points, ds_max=ds_max, ds_min=ds_min,
+                                         max_amplitude_over_h=max_amplitude_over_h, newton_tol=newton_tol,
+                                         max_iter=max_iter, target_iterations=target_iterations, max_turn=max_turn,
+                                         locate_folds=locate_folds, min_amplitude=0.5 * amp0)
+    total_it = it + n_it
+    return Branch(hb=hb, start=start, points=points, folds=folds, stop_reason=stop, weights=W.copy(),
+                  seconds=time.perf_counter() - t0, newton_iterations=total_it)
+
+
+def _advance(hb: HarmonicBalance, first: BranchPoint, W: np.ndarray, speed_range, *, max_points: int = 200,
+             ds_max: float = 0.05, ds_min: float = 1e-6, max_amplitude_over_h: float = 100.0,
+             newton_tol: float = 1e-10, max_iter: int = 10, target_iterations: int = 4, max_turn: float = 0.3,
+             locate_folds: bool = True, min_amplitude: float = 0.0, watch: Callable | None = None):
+    """The stepping loop of the pseudo-arclength continuation from the converged point ``first`` along its
+    tangent (the metric ``W`` is updated in place with the amplitude met).
+
+    Stops when ``max_points`` are reached, the step falls below ``ds_min``, the speed leaves ``speed_range``,
+    the tip rms exceeds ``max_amplitude_over_h``, the oscillation norm falls below ``min_amplitude`` (after
+    three points: a rest state is reached), or ``watch(point)`` returns a reason (a string).
+    Returns (points, folds, stop_reason, Newton iterations).
+    """
+    lo, hi = map(float, speed_range)
+    points = [first]
+    folds = []
+    total_it = 0
+    A = max(1.0, _amplitude(hb, first.y))
     ds = ds_max / 4
     stop = "max_points"
     dU_max = (hi - lo) / 20
@@ -1146,11 +1169,15 @@ def continue_branch(problem: BranchProblem, start: Onset, harmonics: int = 15, s
         if hb.tip_rms(y) > max_amplitude_over_h:
             stop = "max_amplitude"
             break
-        if len(points) > 3 and _amplitude(hb, y) < 0.5 * amp0:
+        if len(points) > 3 and _amplitude(hb, y) < min_amplitude:
             stop = "zero_amplitude"
             break
-    return Branch(hb=hb, start=start, points=points, folds=folds, stop_reason=stop, weights=W.copy(),
-                  seconds=time.perf_counter() - t0, newton_iterations=total_it)
+        if watch is not None:
+            why = watch(new)
+            if why:
+                stop = why
+                break
+    return points, folds, stop, total_it
 
 
 def _point_at(hb: HarmonicBalance, a: BranchPoint, sigma: float, W: np.ndarray, tol: float, max_iter: int):
@@ -1335,7 +1362,9 @@ def _attrs(units, long_name, **extra):
 def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34.0), harmonics: int = 15, *,
                  plate_nonlinearity: bool = True, starts=("engaged", "inside"), stability: bool = True,
                  stability_harmonics: int | None = None, stability_every: int = 1, growth_tol: float = GROWTH_TOL,
-                 locate: bool = True, n_multipliers: int = 6, keep_harmonics: bool = True, **continuation):
+                 locate: bool = True, n_multipliers: int = 6, keep_harmonics: bool = True, seed: bool = False,
+                 seed_speeds=None, seed_ics=(1, 2, 3), seed_duration: float = 20.0, seed_runs=None,
+                 seed_lyapunov: bool = True, **continuation):
     """LCO branches in the flight speed, with stability, folds and bifurcations, as an xarray Dataset.
 
     Parameters
@@ -1360,6 +1389,14 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
         flutter criterion of ``wingstore.analysis.flutter``); a change of the number of unstable
         multipliers between analysed points that no fold explains is a bifurcation, classified by
         the crossing multiplier and located where its growth crosses ``growth_tol``.
+    seed
+        Also continue, both ways in speed, every periodic attractor of a coarse march that lies on no branch
+        yet (``wingstore.analysis.seeding``): the march at ``seed_speeds`` [m/s] (default: every 1 m/s of
+        ``speed_range``) × the paper's initial conditions ``seed_ics``, ``seed_duration`` s each, or the
+        given ``seed_runs`` (:class:`~wingstore.analysis.seeding.MarchedRun`; needed for a
+        :class:`BranchProblem`).  Speeds with no periodic attractor are marched again with the Lyapunov
+        exponent (``seed_lyapunov``) and marked as bands.  The Dataset then also has the dimensions
+        ``marched`` (every record, its class and the branch it lies on) and ``band``.
     continuation
         Passed to :func:`continue_branch` (``max_points``, ``ds_max``, ``freeplay``, ``n_time``, …).
 
@@ -1378,8 +1415,30 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
                                       stability_harmonics=stability_harmonics, stability_every=stability_every,
                                       growth_tol=growth_tol,
                                       locate=locate, **continuation)
+    orbits = bands = None
+    if seed:
+        from .seeding import march_wing, seeded_branches, wing_lyapunov
+
+        runs, lyap = seed_runs, None
+        if runs is None:
+            if isinstance(model_or_problem, BranchProblem):
+                raise ValueError("seed_runs: seeding a BranchProblem needs its marched runs (seeding.march_problem)")
+            lo, hi = map(float, speed_range)
+            speeds = np.arange(lo, hi + 1e-9, 1.0) if seed_speeds is None else np.asarray(seed_speeds, float)
+            runs = march_wing(model_or_problem, gap_ratio, speeds, seed_ics, seed_duration, plate_nonlinearity)
+            if seed_lyapunov:
+                lyap = wing_lyapunov(model_or_problem, gap_ratio, seed_duration, plate_nonlinearity)
+        new, orbits, bands = seeded_branches(problem, runs, harmonics, speed_range, known=branches,
+                                             stability=stability, stability_harmonics=stability_harmonics,
+                                             stability_every=stability_every, growth_tol=growth_tol, locate=locate,
+                                             lyapunov=lyap, **continuation)
+        branches = branches + new
     ds = branches_dataset(problem, branches, onsets, growth_tol=growth_tol, n_multipliers=n_multipliers,
                           keep_harmonics=keep_harmonics)
+    if orbits is not None:
+        from .seeding import add_march
+
+        add_march(ds, orbits, bands)
     ds.attrs["seconds"] = time.perf_counter() - t0
     return ds
 
@@ -1457,7 +1516,8 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
                       _attrs("1", "points of the branch (the rest of the point axis is NaN)"))
     ds["branch_start"] = ("branch", np.array([b.start.about for b in branches], object),
                           _attrs("1", "onset the branch starts from: linear (d = 0), engaged (about the offset "
-                                      "rest point on a gap edge) or inside (about xi = 0 in the gap)"))
+                                      "rest point on a gap edge), inside (about xi = 0 in the gap) or seeded "
+                                      "(from a marched attractor, continued both ways)"))
     ds["stop_reason"] = ("branch", np.array([b.stop_reason for b in branches], object),
                          _attrs("1", "why the continuation ended"))
     ds["branch_seconds"] = ("branch", np.array([b.seconds for b in branches]), _attrs("s", "continuation time"))
@@ -1530,4 +1590,7 @@ def branches_to_dict(ds) -> dict:
                             "speed_m_s": float(ds["bifurcation_speed_m_s"][j]),
                             "w_tip_rms_over_h": float(ds["bifurcation_w_tip_rms_over_h"][j])}
                            for j in range(ds.sizes.get("bifurcation", 0))]
+    from .seeding import march_to_dict
+
+    out.update(march_to_dict(ds))
     return out

@@ -1,0 +1,641 @@
+"""LCO branches seeded from the attractors of a coarse march (``wingstore.analysis.branches``).
+
+Why.  Continuation from the Hopf points of the rest states finds only the branches
+connected to them.  Branches that are not — orbits born elsewhere in speed, isolated
+branches, period-multiplied orbits, the orbits the march actually lands on after a
+jump — are found by marching: every periodic attractor of the march is a point of
+some branch, and continuing it both ways in speed traces that branch.
+
+What is done (:func:`seeded_branches`)
+--------------------------------------
+1. *March.*  Cases at a grid of speeds × initial conditions are marched (the
+   package's batched ``simulate`` for the wing; the map itself, ``floquet.march``,
+   for any other :class:`~wingstore.analysis.branches.BranchProblem`).  The last
+   quarter of each record is classified: ``rest`` (no oscillation left: w_tip
+   ptp < 1e-4 h and β ptp < 1e-4°), ``periodic`` (the Poincaré sequence at the
+   upward mean-crossings of w_tip — the peak and trough of w_tip and β at the
+   crossing — repeats after p crossings to :data:`PERIODIC_TOL` of its range, and
+   so does the return time; p = 1…4 is the number of crossings per period, so
+   period-doubled orbits are recognised with their own period), ``diverged``, or
+   ``aperiodic``.
+2. *Seed.*  From the state at the end of a periodic record the same map is marched
+   for :data:`FIT_PERIODS` periods, one step per sample; the period is that of the
+   record's returns, refined by least squares: the displacement samples ξⁿ are
+   fitted by Ξ_0 + 2 Re Σ_{k≤H} Ξ_k e^{iknθ}, θ = ωΔt, and ω is the minimiser of the
+   fit's residual within ±2 % (the harmonics of the record are these Fourier
+   coefficients of the invariant circle at the steps, the unknowns of the harmonic
+   balance).  Newton on the harmonic balance at the fixed speed refines them; a seed
+   is accepted when Newton converges to an orbit within :data:`SEED_TOL` (relative,
+   amplitude and frequency) of the fit, so that it is the marched orbit and not a
+   neighbour.
+3. *Same orbit.*  Two orbits at one speed are the same when their phase-invariant
+   features (Ξ_0 and |Ξ_k| per DOF, and ω) agree to 1e-6 after Newton from one onto
+   the other's branch: a candidate segment of a branch is one bracketing the speed
+   whose linearly interpolated features lie within 5 % (1 % in ω); it is confirmed by
+   Newton at that speed from the interpolated point.  The wing's force is odd
+   (freeplay, von Kármán and large-deflection forces), so ξ(φ) → -ξ(φ) maps orbits
+   onto orbits: every seed is taken with the sign that puts its mean spring
+   deflection a·Ξ_0 ≥ 0 (the rest point the Hopf-started "engaged" branch is about),
+   and each branch stands for its mirror image too.
+4. *Continue.*  A seed on no branch yet (Hopf-started ones first, then the seeded
+   ones in order of speed) is continued both ways in speed by the package's
+   pseudo-arclength continuation (``branches._advance``) until it leaves the speed
+   range, reaches zero amplitude (a Hopf point of a rest state), runs onto an earlier
+   branch (``joins branch i``: the two are one family, the later one stops there), or
+   returns to its seed (``closed``: an isola).  Both halves are joined into one
+   branch, folds and all; grazing and Floquet stability follow as for the
+   Hopf-started branches.
+5. *Bands.*  Speeds of the grid where no initial condition gives a periodic attractor
+   and some do not come to rest are marched again with the largest Lyapunov
+   exponent (``wingstore.analysis.lyapunov``) and classified by
+   ``wingstore.analysis.lco``'s rule: ``chaotic`` (λ > 2σ and the floor),
+   ``quasi-periodic`` (λ ≈ 0 and incommensurate lines) or ``quasi-periodic/chaotic``;
+   consecutive such speeds form a band.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from .branches import (
+    Branch, BranchPoint, BranchProblem, HarmonicBalance, Onset, _advance, _amplitude, _newton, _phase_gradient,
+    _tangent, one_blas_thread,
+)
+
+__all__ = ["MarchedRun", "MarchedOrbit", "Band", "periodicity", "fit_orbit", "seed_orbit", "continue_both_ways",
+           "same_orbit_on", "march_wing", "march_problem", "seeded_branches", "PERIODIC_TOL", "FIT_PERIODS",
+           "SEED_TOL"]
+
+log = logging.getLogger(__name__)
+
+#: relative spread of the Poincaré returns (peaks, troughs, β at the crossing, return time) below which a record
+#: is periodic: the issue's amplitude check is 3 %, and a record whose returns still drift by more is not settled
+PERIODIC_TOL = 0.02
+#: periods of the fundamental marched one step per sample for the fit of the harmonics
+FIT_PERIODS = 3
+#: largest relative difference in amplitude (w_tip rms) and frequency between the fit and the Newton-refined orbit
+#: for the seed to count as the marched orbit
+SEED_TOL = 0.05
+#: phase-invariant features of two orbits at one speed that agree to this (relative) are the same orbit
+SAME_TOL = 1e-6
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class MarchedRun:
+    """One marched case: speed, initial condition and the record's tip and β histories."""
+
+    speed: float
+    ic: str
+    dt: float  #: step of the records [s]
+    tip_over_h: np.ndarray
+    beta_deg: np.ndarray | None
+    final_state: np.ndarray | None
+    status: str = "ok"  #: "ok" | "diverged"
+
+
+@dataclass(kw_only=True, eq=False)
+class MarchedOrbit:
+    """A classified march record and, when periodic, its seed and the branch it lies on."""
+
+    run: MarchedRun
+    kind: str  #: "rest" | "periodic" | "aperiodic" | "diverged"
+    crossings: int = 0  #: upward mean-crossings of w_tip per period (periodic)
+    period: float = math.nan  #: [s]
+    w_tip_rms_over_h: float = math.nan  #: of the record's last quarter, about zero
+    frequency_hz: float = math.nan  #: 1 / period
+    hb: HarmonicBalance | None = None  #: the seed's balance
+    y: np.ndarray | None = None  #: the Newton-refined seed (None: not seeded)
+    message: str = ""
+    branch: int = -1  #: index of the branch it lies on
+    seeded: bool = False  #: whether that branch was continued from this orbit
+    floquet_growth: float = math.nan  #: largest non-trivial Floquet growth of the orbit [1/s]
+    lyapunov: float = math.nan  #: [1/s] (aperiodic records)
+    lyapunov_error: float = math.nan
+    classification: str = ""  #: ``lco`` class of the Lyapunov run (aperiodic records)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Band:
+    """Consecutive grid speeds with no periodic attractor."""
+
+    speed_lo: float
+    speed_hi: float
+    kind: str  #: "chaotic" | "quasi-periodic" | "quasi-periodic/chaotic"
+    lyapunov_max: float  #: largest exponent met [1/s]
+
+
+# --------------------------------------------------------------------------------------------- records
+
+
+def periodicity(tip: np.ndarray, beta: np.ndarray | None, dt: float, window: float = 0.25,
+                tol: float = PERIODIC_TOL, max_crossings: int = 4):
+    """Classify the last ``window`` of a record (module docstring, step 1).
+
+    Returns (kind, crossings per period, period [s], w_tip rms / h of the window).
+    """
+    tip = np.asarray(tip, float)
+    s = int((1 - window) * tip.size)
+    w = tip[s:]
+    b = None if beta is None else np.asarray(beta, float)[s:]
+    if w.size < 16:
+        return "aperiodic", 0, math.nan, math.nan
+    rms = float(np.sqrt(np.mean(w * w)))
+    amp = float(np.ptp(w))
+    if amp < 1e-4 and (b is None or np.ptp(b) < 1e-4):
+        return "rest", 0, math.nan, rms
+    x = w - w.mean()
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))
+    if up.size < 4:
+        return "aperiodic", 0, math.nan, rms
+    tc = up + (-x[up]) / (x[up + 1] - x[up])
+    seq = [np.array([x[i:j].max() for i, j in zip(up[:-1], up[1:])]) / amp,
+           np.array([x[i:j].min() for i, j in zip(up[:-1], up[1:])]) / amp]
+    if b is not None and np.ptp(b) > 0:
+        bc = b[up] + (tc - up) * (b[up + 1] - b[up])
+        seq.append(bc[:-1] / np.ptp(b))
+    for p in range(1, max_crossings + 1):
+        if seq[0].size < 3 * p:
+            break
+        ret = tc[p:] - tc[:-p]
+        if max(float(np.abs(q[p:] - q[:-p]).max()) for q in seq) < tol and np.ptp(ret) < tol * ret.mean():
+            return "periodic", p, float(ret.mean() * dt), rms
+    return "aperiodic", 0, math.nan, rms
+
+
+def march_wing(model, gap_ratio: float, speeds, ics=(1, 2, 3), duration: float = 20.0,
+               plate_nonlinearity: bool = True, lyapunov: bool = False):
+    """March the wing/store ``model`` at ``speeds`` × the paper's initial conditions ``ics`` (the package's
+    batched ``simulate``); returns the :class:`MarchedRun` list (and the ``lco`` metrics with ``lyapunov``)."""
+    from ..config import Case, Integrator
+    from ..paper import initial_condition
+    from .simulate import simulate
+
+    span = float(model.config.store.span_fraction) if model.has_store else None
+    cases = [Case(store_span=span, speed=float(U), gap_ratio=gap_ratio, ic=initial_condition(i))
+             for U in speeds for i in ics]
+    hist = simulate(cases, config=model.config, integrator=Integrator(plate_nonlinearity=plate_nonlinearity),
+                    duration=duration, lyapunov=lyapunov)
+    runs = [MarchedRun(speed=c.speed, ic=c.ic.name, dt=float(hist.dt[k]) * hist.record_every,
+                       tip_over_h=np.asarray(hist.tip_over_h[k]), beta_deg=np.asarray(hist.beta_deg[k]),
+                       final_state=np.asarray(hist.final_state[k]), status=hist.status[k])
+            for k, c in enumerate(cases)]
+    if lyapunov:
+        from .lco import lco_metrics
+
+        return runs, lco_metrics(hist)
+    return runs
+
+
+def march_problem(problem: BranchProblem, speeds, initial_displacements, duration: float, names=None):
+    """March any :class:`BranchProblem` by its map (``floquet.march``) from rest with the given displacements ξ(0)
+    (one tuple per initial condition, velocities and aerodynamic states zero)."""
+    from .floquet import march
+
+    runs = []
+    names = names or [f"x{j + 1}" for j in range(len(initial_displacements))]
+    for U in speeds:
+        sy = problem.system(float(U))
+        n = int(math.ceil(duration / sy.dt))
+        for name, xi0 in zip(names, initial_displacements):
+            x0 = np.zeros(problem.state_size)
+            x0[problem.displacement] = xi0
+            X = march(problem, float(U), x0, n)
+            ok = bool(np.all(np.isfinite(X)))
+            xi = X[:, problem.displacement]
+            tip = xi @ problem.tip / problem.length
+            beta = np.degrees(xi[:, problem.beta_index]) if problem.beta_index is not None else None
+            runs.append(MarchedRun(speed=float(U), ic=name, dt=sy.dt, tip_over_h=tip, beta_deg=beta,
+                                   final_state=X[-1] if ok else None, status="ok" if ok else "diverged"))
+    return runs
+
+
+# --------------------------------------------------------------------------------------------- seeds
+
+
+def _design(n_samples: int, theta: float, H: int) -> np.ndarray:
+    ph = np.arange(n_samples)[:, None] * theta * np.arange(1, H + 1)[None, :]
+    E = np.empty((n_samples, 2 * H + 1))
+    E[:, 0] = 1.0
+    E[:, 1::2] = np.cos(ph)
+    E[:, 2::2] = np.sin(ph)
+    return E
+
+
+def fit_orbit(xi: np.ndarray, dt: float, omega: float, H: int, scale: np.ndarray, search: float = 0.02):
+    """Harmonics Ξ_k (H+1, n) and ω of samples ξⁿ (N, n) at the steps, by least squares with ω refined (module
+    docstring, step 2).  Returns (Ξ, ω, relative rms residual)."""
+    Z = xi / scale
+
+    def resid(om):
+        E = _design(Z.shape[0], om * dt, H)
+        c, *_ = np.linalg.lstsq(E, Z, rcond=None)
+        return float(np.linalg.norm(E @ c - Z)), c
+
+    r = minimize_scalar(lambda om: resid(om)[0], bounds=(omega * (1 - search), omega * (1 + search)),
+                        method="bounded", options=dict(xatol=1e-10 * omega))
+    om = float(r.x)
+    res, c = resid(om)
+    Xi = np.empty((H + 1, Z.shape[1]), complex)
+    Xi[0] = c[0]
+    Xi[1:] = 0.5 * (c[1::2] - 1j * c[2::2])
+    osc = np.linalg.norm(Z - Z.mean(axis=0))
+    return Xi * scale, om, res / osc if osc > 0 else math.inf
+
+
+def _odd(problem: BranchProblem) -> bool:
+    """Whether the nonlinear force is odd, f(-ξ, -ξ̇, -ξ̈) = -f(ξ, ξ̇, ξ̈) (then ξ → -ξ maps orbits onto orbits)."""
+    rng = np.random.default_rng(1)
+    xi, v, a = (rng.normal(size=problem.n_dof) / problem.dof_scale * problem.length for _ in range(3))
+    if problem.gap > 0:
+        xi = xi * (3 * problem.gap / problem.length)
+    f1, f2 = problem.force(xi, v, a), problem.force(-xi, -v, -a)
+    return bool(np.abs(f1 + f2).max() <= 1e-9 * max(np.abs(f1).max(), 1e-300))
+
+
+def _canonical(hb: HarmonicBalance, y: np.ndarray, odd: bool) -> np.ndarray:
+    """The mirror image of y with a·Ξ_0 ≥ 0 (a: the spring vector, else the tip) when the force is odd."""
+    if not odd:
+        return y
+    p = hb.problem
+    a = p.spring.vector if p.spring is not None else p.tip
+    if float(hb.xi(y)[0].real @ a) < 0:
+        y = y.copy()
+        y[: hb.size] *= -1
+    return y
+
+
+@one_blas_thread
+def seed_orbit(problem: BranchProblem, speed: float, state: np.ndarray, period: float, harmonics: int, *,
+               fit_periods: int = FIT_PERIODS, newton_tol: float = 1e-10, max_iter: int = 30, n_time=None,
+               freeplay: str = "exact"):
+    """The harmonic-balance orbit of the marched attractor through the full ``state`` at ``speed`` (module
+    docstring, step 2).  Returns (hb, y, message): y None when the seed is not accepted."""
+    from .floquet import march
+
+    sy = problem.system(speed)
+    n = int(math.ceil(fit_periods * period / sy.dt)) + 1
+    X = march(problem, speed, state, n)
+    xi = X[:, problem.displacement]
+    hb0 = HarmonicBalance(problem, harmonics, 2 * np.pi / period, speed, n_time=n_time, freeplay=freeplay)
+    Xi, om, res = fit_orbit(xi, sy.dt, 2 * np.pi / period, harmonics, hb0.s)
+    hb = HarmonicBalance(problem, harmonics, om, speed, n_time=n_time, freeplay=freeplay)
+    y0 = hb.to_y(Xi, om, speed)
+    e = np.zeros(y0.size)
+    e[-1] = 1.0
+    y, ok, it, _ = _newton(hb, y0, _phase_gradient(hb, y0), e, speed / hb.speed_ref, newton_tol, max_iter)
+    if not ok:
+        return hb, None, f"Newton did not converge from the fit (fit residual {res:.1e})"
+    a0, a1 = hb.tip_rms(y0), hb.tip_rms(y)
+    d_amp = abs(a1 / a0 - 1) if a0 > 0 else math.inf
+    d_om = abs(hb.omega(y) / om - 1)
+    if d_amp > SEED_TOL or d_om > SEED_TOL:
+        return hb, None, (f"Newton went to another orbit: amplitude {d_amp:.1%}, frequency {d_om:.1%} off the fit "
+                          f"(fit residual {res:.1e})")
+    return hb, y, f"seeded in {it} Newton iterations (fit residual {res:.1e}, amplitude {d_amp:.1e}, " \
+                  f"frequency {d_om:.1e} from the fit)"
+
+
+def _features(hb: HarmonicBalance, y: np.ndarray) -> np.ndarray:
+    """Phase-invariant features of the orbit y: Ξ_0 and |Ξ_k| per DOF, scaled (the same scale for every balance
+    of one problem)."""
+    Z = hb.unpack(y[: hb.size])
+    return np.concatenate([Z[0].real, np.abs(Z[1:]).ravel()])
+
+
+@dataclass(kw_only=True, eq=False)
+class _Known:
+    """A branch with its features precomputed (for :func:`same_orbit_on`)."""
+
+    branch: Branch
+    index: int = -1  #: its index among the branches of the result
+    U: np.ndarray = field(init=False)
+    om: np.ndarray = field(init=False)
+    F: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        hb = self.branch.hb
+        self.U = np.array([hb.speed(p.y) for p in self.branch.points])
+        self.om = np.array([hb.omega(p.y) for p in self.branch.points])
+        self.F = np.array([_features(hb, p.y) for p in self.branch.points])
+
+
+def same_orbit_on(known, hb: HarmonicBalance, y: np.ndarray, cand_tol: float = 0.05, tol: float = SAME_TOL):
+    """Whether the orbit y lies on the branch ``known`` (a :class:`Branch` or its precomputed form), module
+    docstring step 3.  Returns the branch's orbit there (its ``hb``'s unknowns) or None."""
+    k = known if isinstance(known, _Known) else _Known(branch=known)
+    if k.U.size < 2 or k.branch.hb.H != hb.H:
+        return None
+    U, om, F = hb.speed(y), hb.omega(y), _features(hb, y)
+    nF = max(np.linalg.norm(F), 1e-300)
+    seg = np.flatnonzero((k.U[:-1] - U) * (k.U[1:] - U) <= 0)
+    for i in seg:
+        den = k.U[i + 1] - k.U[i]
+        t = (U - k.U[i]) / den if den != 0 else 0.5
+        Fi = k.F[i] + t * (k.F[i + 1] - k.F[i])
+        oi = k.om[i] + t * (k.om[i + 1] - k.om[i])
+        if np.linalg.norm(Fi - F) > cand_tol * nF or abs(oi / om - 1) > 0.2 * cand_tol:
+            continue
+        a, b = k.branch.points[i].y, k.branch.points[i + 1].y
+        z = k.branch.solve(a + t * (b - a), U)
+        if z is None:
+            continue
+        hz = k.branch.hb
+        if np.linalg.norm(_features(hz, z) - F) <= tol * nF and abs(hz.omega(z) / om - 1) <= tol:
+            return z
+    return None
+
+
+# --------------------------------------------------------------------------------------------- continuation
+
+
+@one_blas_thread
+def continue_both_ways(hb: HarmonicBalance, y: np.ndarray, speed_range, *, known=(), max_points: int = 200,
+                       ds_max: float = 0.05, min_amplitude: float = 1e-3, newton_tol: float = 1e-10,
+                       max_iter: int = 10, start: Onset | None = None, **advance) -> Branch:
+    """Continue the orbit y of ``hb`` up and down in speed (module docstring, step 4); ``known``: earlier branches
+    (or their precomputed forms) the continuation stops on.  ``max_points`` bounds each direction."""
+    t0 = time.perf_counter()
+    lo, hi = map(float, speed_range)
+    U0 = hb.speed(y)
+    e = np.zeros(y.size)
+    e[-1] = 1.0
+    y, ok, it0, J = _newton(hb, y, _phase_gradient(hb, y), e, U0 / hb.speed_ref, newton_tol, 3 * max_iter)
+    if not ok:
+        raise RuntimeError("continue_both_ways: the seed does not converge")
+    A = max(1.0, _amplitude(hb, y))
+    W = np.concatenate([np.full(hb.size, 1.0 / A**2), [1 / 0.2**2, (U0 / (hi - lo)) ** 2]])
+    t = _tangent(J, e, W)
+    known = [k if isinstance(k, _Known) else _Known(branch=k) for k in known]
+    seed_F = _features(hb, y)
+    seed_om = hb.omega(y)
+    nF = max(np.linalg.norm(seed_F), 1e-300)
+
+    def watcher():
+        prev, count = [y], [0]
+
+        def watch(p):
+            a, prev[0] = prev[0], p.y
+            count[0] += 1
+            Ua, Up = hb.speed(a), hb.speed(p.y)
+            # back through the seed's speed on the seed: the branch is a closed curve (an isola)
+            if count[0] > 5 and (Ua - U0) * (Up - U0) <= 0 and Ua != Up:
+                t_ = (U0 - Ua) / (Up - Ua)
+                Fi = _features(hb, a) + t_ * (_features(hb, p.y) - _features(hb, a))
+                if np.linalg.norm(Fi - seed_F) <= 0.02 * nF and abs(hb.omega(p.y) / seed_om - 1) < 0.02:
+                    return "closed"
+            for j, k in enumerate(known):
+                if same_orbit_on(k, hb, p.y) is not None:
+                    return f"joins branch {k.index if k.index >= 0 else j}"
+            return None
+
+        return watch
+
+    halves = []
+    n_total = it0
+    for sign in (1.0, -1.0):
+        Wd = W.copy()
+        first = BranchPoint(y=y.copy(), tangent=sign * t, iterations=it0)
+        pts, folds, stop, n_it = _advance(hb, first, Wd, (lo, hi), max_points=max_points, ds_max=ds_max,
+                                          newton_tol=newton_tol, max_iter=max_iter, min_amplitude=min_amplitude,
+                                          watch=watcher(), **advance)
+        n_total += n_it
+        halves.append((pts, folds, stop, Wd))
+        if stop == "closed":
+            break
+    up_pts, up_folds, up_stop, W_up = halves[0]
+    if len(halves) == 2:
+        dn_pts, dn_folds, dn_stop, W_dn = halves[1]
+    else:
+        dn_pts, dn_folds, dn_stop, W_dn = [halves[0][0][0]], [], "closed", W_up
+    nd = len(dn_pts)
+    points = []
+    for q in reversed(dn_pts):  # the lower half backwards, tangents turned to point up the branch
+        points.append(BranchPoint(y=q.y, tangent=-q.tangent, iterations=q.iterations, kind=q.kind))
+    points += up_pts[1:]
+    folds = []
+    for f in dn_folds:  # after down-point i  ->  after merged point nd-2-i
+        folds.append(BranchPoint(y=f.y, tangent=-f.tangent, iterations=nd - 2 - f.iterations, kind="fold"))
+    folds.reverse()
+    for f in up_folds:
+        f.iterations = nd - 1 + f.iterations
+        folds.append(f)
+    Wm = np.minimum(W_up, W_dn)
+    if start is None:
+        start = Onset(about="seeded", speed=U0, frequency_hz=seed_om / (2 * np.pi),
+                      message=f"seeded at {U0:.4g} m/s, {seed_om / (2 * np.pi):.4g} Hz")
+    reason = "closed" if up_stop == "closed" else f"lower end: {dn_stop}; upper end: {up_stop}"
+    return Branch(hb=hb, start=start, points=points, folds=folds, stop_reason=reason, weights=Wm,
+                  seconds=time.perf_counter() - t0, newton_iterations=n_total)
+
+
+# --------------------------------------------------------------------------------------------- the whole
+
+
+_ADVANCE_KEYS = ("ds_min", "max_amplitude_over_h", "target_iterations", "max_turn", "locate_folds")
+
+
+@one_blas_thread
+def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_range=(18.0, 34.0), *, known=(),
+                    stability: bool = True, stability_harmonics: int | None = None, stability_every: int = 1,
+                    growth_tol: float | None = None, locate: bool = True, lyapunov=None, max_points: int = 200,
+                    min_amplitude: float = 1e-3, **continuation):
+    """Branches continued from the periodic attractors of the marched ``runs`` (:class:`MarchedRun`), module
+    docstring.
+
+    Parameters
+    ----------
+    known
+        Branches already traced (the Hopf-started ones): a seed on one of them is not continued again, and a
+        seeded continuation stops where it runs onto one.
+    lyapunov
+        ``lyapunov(runs) -> [(λ, standard error, class), …]`` for the records of speeds with no periodic
+        attractor (``wingstore.analysis.lco`` classes); None: those are marked ``quasi-periodic/chaotic``.
+    continuation
+        ``ds_max``, ``newton_tol``, ``max_iter``, ``n_time``, ``freeplay`` and the step controls of
+        :func:`~wingstore.analysis.branches.continue_branch`.
+
+    Returns
+    -------
+    (branches, orbits, bands): the new :class:`~wingstore.analysis.branches.Branch` list (start ``seeded``), the
+    :class:`MarchedOrbit` of every run, the :class:`Band` list.
+    """
+    from .branches import GROWTH_TOL, _grazing, _stability
+    from .floquet import floquet_multipliers
+
+    growth_tol = GROWTH_TOL if growth_tol is None else growth_tol
+    tol = continuation.get("newton_tol", 1e-10)
+    it = continuation.get("max_iter", 10)
+    hb_kw = {k: continuation[k] for k in ("n_time", "freeplay") if k in continuation}
+    adv = {k: continuation[k] for k in _ADVANCE_KEYS if k in continuation}
+    odd = _odd(problem)
+    orbits = []
+    for r in runs:
+        if r.status != "ok" or r.final_state is None:
+            orbits.append(MarchedOrbit(run=r, kind="diverged"))
+            continue
+        kind, p, T, rms = periodicity(r.tip_over_h, r.beta_deg, r.dt)
+        orbits.append(MarchedOrbit(run=r, kind=kind, crossings=p, period=T, w_tip_rms_over_h=rms,
+                                   frequency_hz=1 / T if T > 0 else math.nan))
+    known = [k if isinstance(k, _Known) else _Known(branch=k, index=i) for i, k in enumerate(known)]
+    n0 = len(known)
+    new = []
+    for o in sorted((o for o in orbits if o.kind == "periodic"), key=lambda o: (o.run.speed, o.run.ic)):
+        hb, y, msg = seed_orbit(problem, o.run.speed, o.run.final_state, o.period, harmonics, newton_tol=tol,
+                                **hb_kw)
+        o.message = msg
+        if y is None:
+            log.info("march %s at %.4g m/s: %s", o.run.ic, o.run.speed, msg)
+            continue
+        y = _canonical(hb, y, odd)
+        o.hb, o.y = hb, y
+        on = next((k.index for k in known if same_orbit_on(k, hb, y) is not None), None)
+        if on is not None:
+            o.branch = on
+            continue
+        br = continue_both_ways(hb, y, speed_range, known=known, max_points=max_points, newton_tol=tol, max_iter=it,
+                                min_amplitude=min_amplitude, ds_max=continuation.get("ds_max", 0.05), **adv)
+        _grazing(br, locate, tol, it)
+        if stability:
+            _stability(br, stability_harmonics, growth_tol, locate, tol, it, stability_every)
+            for f in br.folds:
+                f.floquet = None
+        new.append(br)
+        o.branch, o.seeded = n0 + len(new) - 1, True
+        known.append(_Known(branch=br, index=o.branch))
+        log.info("seeded branch %d from %s at %.4g m/s: %d points, %s", o.branch, o.run.ic, o.run.speed,
+                 len(br.points), br.stop_reason)
+    if stability:
+        for o in orbits:
+            if o.y is not None:
+                fr = floquet_multipliers(o.hb, o.y, stability_harmonics)
+                o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
+    return new, orbits, _bands(orbits, lyapunov)
+
+
+def _bands(orbits, lyapunov) -> list:
+    speeds = sorted({o.run.speed for o in orbits})
+    by = {U: [o for o in orbits if o.run.speed == U] for U in speeds}
+    free = [U for U in speeds if not any(o.kind == "periodic" for o in by[U]) and any(o.kind == "aperiodic"
+                                                                                      for o in by[U])]
+    todo = [o for U in free for o in by[U] if o.kind == "aperiodic"]
+    if todo:
+        res = lyapunov([o.run for o in todo]) if lyapunov is not None else [(math.nan, math.nan,
+                                                                            "quasi-periodic/chaotic")] * len(todo)
+        for o, (lam, err, cls) in zip(todo, res):
+            o.lyapunov, o.lyapunov_error, o.classification = float(lam), float(err), str(cls)
+    bands = []
+    k = 0
+    while k < len(speeds):
+        if speeds[k] not in free:
+            k += 1
+            continue
+        j = k
+        while j + 1 < len(speeds) and speeds[j + 1] in free:
+            j += 1
+        members = [o for U in speeds[k: j + 1] for o in by[U] if o.kind == "aperiodic"]
+        classes = {o.classification for o in members}
+        kind = "chaotic" if "chaotic" in classes else "quasi-periodic" if "quasi-periodic" in classes else \
+            "quasi-periodic/chaotic"
+        lam = [o.lyapunov for o in members if math.isfinite(o.lyapunov)]
+        bands.append(Band(speed_lo=speeds[k], speed_hi=speeds[j], kind=kind,
+                          lyapunov_max=max(lam) if lam else math.nan))
+        k = j + 1
+    return bands
+
+
+def wing_lyapunov(model, gap_ratio: float, duration: float, plate_nonlinearity: bool = True):
+    """The ``lyapunov`` callable of :func:`seeded_branches` for the wing: the runs marched again with the exponent
+    (``simulate(lyapunov=True)``, the same speeds and initial conditions) and classified by ``lco``'s rule."""
+    from ..config import Case, Integrator
+    from ..paper import INITIAL_CONDITIONS
+    from .lco import lco_metrics
+    from .simulate import simulate
+
+    ics = {v.name: v for v in INITIAL_CONDITIONS.values()}
+    span = float(model.config.store.span_fraction) if model.has_store else None
+
+    def run(runs):
+        cases = [Case(store_span=span, speed=r.speed, gap_ratio=gap_ratio, ic=ics[r.ic]) for r in runs]
+        hist = simulate(cases, config=model.config, integrator=Integrator(plate_nonlinearity=plate_nonlinearity),
+                        duration=duration, lyapunov=True)
+        m = lco_metrics(hist)
+        return list(zip(m.lyapunov, m.lyapunov_error, m.classification))
+
+    return run
+
+
+def add_march(ds, orbits, bands):
+    """The marched records (dimension ``marched``) and the bands without a periodic attractor (``band``) added to
+    the Dataset of :func:`~wingstore.analysis.branches.branches_dataset`."""
+    def a(u, ln):
+        return dict(units=u, long_name=ln)
+
+    def col(f, dtype=float):
+        return np.array([f(o) for o in orbits], dtype=dtype)
+
+    def hb_out(o, key):
+        return o.hb.outputs(o.y)[key] if o.y is not None else math.nan
+
+    m = ("marched",)
+    ds["marched_speed_m_s"] = (m, col(lambda o: o.run.speed), a("m/s", "speed of the marched record"))
+    ds["marched_ic"] = (m, col(lambda o: o.run.ic, object), a("1", "initial condition of the marched record"))
+    ds["marched_kind"] = (m, col(lambda o: o.kind, object),
+                          a("1", "rest | periodic | aperiodic | diverged (last quarter of the record)"))
+    ds["marched_crossings"] = (m, col(lambda o: o.crossings, np.int64),
+                               a("1", "upward mean-crossings of w_tip per period (periodic records)"))
+    ds["marched_w_tip_rms_over_h"] = (m, col(lambda o: o.w_tip_rms_over_h),
+                                      a("1", "w_tip rms / h of the record's last quarter (about zero)"))
+    ds["marched_frequency_hz"] = (m, col(lambda o: o.frequency_hz),
+                                  a("Hz", "1 / period of the record's Poincare returns (periodic records)"))
+    ds["marched_branch"] = (m, col(lambda o: o.branch, np.int64),
+                            a("1", "branch the refined orbit lies on (-1: none, not seeded)"))
+    ds["marched_seeded"] = (m, col(lambda o: o.seeded, bool), a("1", "that branch was continued from this record"))
+    ds["marched_hb_w_tip_rms_over_h"] = (m, col(lambda o: hb_out(o, "w_tip_rms_over_h")),
+                                         a("1", "w_tip rms / h of the refined (harmonic-balance) orbit"))
+    ds["marched_hb_frequency_hz"] = (m, col(lambda o: hb_out(o, "frequency_hz")),
+                                     a("Hz", "frequency of the refined orbit"))
+    ds["marched_floquet_growth_1_s"] = (m, col(lambda o: o.floquet_growth),
+                                        a("1/s", "largest non-trivial Floquet growth of the refined orbit"))
+    ds["marched_lyapunov_1_s"] = (m, col(lambda o: o.lyapunov),
+                                  a("1/s", "largest Lyapunov exponent (records of speeds with no periodic attractor)"))
+    ds["marched_class"] = (m, col(lambda o: o.classification, object),
+                           a("1", "lco class of the Lyapunov run (records of speeds with no periodic attractor)"))
+    ds["marched_message"] = (m, col(lambda o: o.message, object), a("1", "how the seed went"))
+    b = ("band",)
+    ds["band_speed_lo_m_s"] = (b, np.array([x.speed_lo for x in bands], float),
+                               a("m/s", "lowest grid speed of a band with no periodic attractor"))
+    ds["band_speed_hi_m_s"] = (b, np.array([x.speed_hi for x in bands], float), a("m/s", "highest grid speed"))
+    ds["band_kind"] = (b, np.array([x.kind for x in bands], object),
+                       a("1", "chaotic | quasi-periodic | quasi-periodic/chaotic (Lyapunov exponent)"))
+    ds["band_lyapunov_max_1_s"] = (b, np.array([x.lyapunov_max for x in bands], float),
+                                   a("1/s", "largest Lyapunov exponent in the band"))
+    return ds
+
+
+def march_to_dict(ds) -> dict:
+    """The CLI's view of the marched records and bands (empty when the Dataset has none)."""
+    if "marched_speed_m_s" not in ds:
+        return {}
+    rows = []
+    for i in range(ds.sizes["marched"]):
+        def num(k):
+            v = float(ds[k].values[i])
+            return v if math.isfinite(v) else None
+
+        rows.append({"speed_m_s": num("marched_speed_m_s"), "ic": str(ds["marched_ic"].values[i]),
+                     "kind": str(ds["marched_kind"].values[i]), "branch": int(ds["marched_branch"].values[i]),
+                     "w_tip_rms_over_h": num("marched_w_tip_rms_over_h"), "frequency_hz": num("marched_frequency_hz"),
+                     "hb_w_tip_rms_over_h": num("marched_hb_w_tip_rms_over_h"),
+                     "hb_frequency_hz": num("marched_hb_frequency_hz"),
+                     "floquet_growth_1_s": num("marched_floquet_growth_1_s"),
+                     "lyapunov_1_s": num("marched_lyapunov_1_s")})
+    bands = [{"speed_lo_m_s": float(ds["band_speed_lo_m_s"].values[j]),
+              "speed_hi_m_s": float(ds["band_speed_hi_m_s"].values[j]), "kind": str(ds["band_kind"].values[j])}
+             for j in range(ds.sizes.get("band", 0))]
+    return {"marched": rows, "bands": bands}
