@@ -75,9 +75,12 @@ def _section_matrices(U, p=SECTION):
     return M, C, K, ka
 
 
-def section_problem(gap=GAP) -> BranchProblem:
+def section_problem(gap=GAP, k_lin=0.0, k_gap=None) -> BranchProblem:
+    """The section; ``k_lin`` adds a linear pitch stiffness, ``k_gap`` replaces the freeplay spring's (default
+    k_α; a negative one with ``k_lin = k_α`` makes a spring that slips beyond ±δ)."""
     def system_at(U):
         M, C, K, _ = _section_matrices(U)
+        K = K + np.diag([0.0, k_lin])
         v, d = slice(0, 2), slice(2, 4)
         L1, L0 = np.zeros((4, 4)), np.zeros((4, 4))
         L1[v, v], L1[v, d] = M + 0.5 * DT * C, 0.5 * DT * K
@@ -90,20 +93,23 @@ def section_problem(gap=GAP) -> BranchProblem:
 
     ka = _section_matrices(10.0)[3]
     return BranchProblem(n_dof=2, state_size=4, displacement=np.array([2, 3]), system_at=system_at,
-                         spring=GapSpring(stiffness=ka, vector=np.array([0.0, 1.0]), gap=gap),
+                         spring=GapSpring(stiffness=ka if k_gap is None else k_gap, vector=np.array([0.0, 1.0]),
+                                          gap=gap),
                          tip=np.array([1.0, 0.0]), beta_index=1, length=SECTION["b"],
                          dof_scale=np.array([1.0 / SECTION["b"], 1.0]))
 
 
-def integrate_section(U, y0, t_end, gap=GAP):
+def integrate_section(U, y0, t_end, gap=GAP, k_lin=0.0, k_gap=None):
     """The continuous section by solve_ivp (DOP853, rtol 1e-10), each linear piece ended exactly at the
-    events α = ±δ; sampled every 0.2 ms from the dense output."""
+    events α = ±δ; sampled every 0.2 ms from the dense output (``k_lin``, ``k_gap``: as ``section_problem``)."""
     M, C, K, ka = _section_matrices(U)
+    K = K + np.diag([0.0, k_lin])
+    kg = ka if k_gap is None else k_gap
     Mi = np.linalg.inv(M)
 
     def rhs(t, y):
         a = y[1]
-        f = np.array([0.0, -ka * (a - min(max(a, -gap), gap))])
+        f = np.array([0.0, -kg * (a - min(max(a, -gap), gap))])
         return np.concatenate([y[2:], Mi @ (f - C @ y[2:] - K @ y[:2])])
 
     events = []

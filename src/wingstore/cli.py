@@ -376,11 +376,14 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
               help="Harmonics H of the harmonic balance (0..H, even ones included).")
 @click.option("--stability-every", type=click.IntRange(0, 1000), default=1, show_default=True,
               help="Floquet multipliers at every k-th branch point (0: none; about 1 s per point at H = 15).")
+@click.option("--seed/--no-seed", default=False, show_default=True,
+              help="Also continue every periodic attractor of a coarse march (every 1 m/s x I.C.1-3, 20 s) that "
+                   "lies on no branch, both ways in speed; mark speeds with none quasi-periodic or chaotic.")
 @click.option("--save", type=click.Path(dir_okay=False), default=None, help="Write the branches (NetCDF).")
 @model_option
 @case_option
 @json_option
-def branches(store_span, gap, speed_range, harmonics, stability_every, save, model, case_file, as_json):
+def branches(store_span, gap, speed_range, harmonics, stability_every, seed, save, model, case_file, as_json):
     """LCO branches in the flight speed with their stability, folds and bifurcations (harmonic balance)."""
     from .analysis.branches import branches_to_dict, lco_branches
     from .io.files import check_writable
@@ -396,7 +399,7 @@ def branches(store_span, gap, speed_range, harmonics, stability_every, save, mod
     study, _ = _study(case_file, model)
     m = build_model(study.model.with_store_span(store_span))
     ds = lco_branches(m, gap, (lo, hi), harmonics, stability=stability_every > 0,
-                      stability_every=max(stability_every, 1))
+                      stability_every=max(stability_every, 1), seed=seed)
     out = {"model": m.name, "store_span": store_span, "gap_ratio": gap, "harmonics": harmonics,
            **branches_to_dict(ds), "seconds": float(ds.attrs.get("seconds", float("nan")))}
     if save:

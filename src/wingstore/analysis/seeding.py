@@ -16,8 +16,9 @@ What is done (:func:`seeded_branches`)
    upward mean-crossings of w_tip — the peak and trough of w_tip and β at the
    crossing — repeats after p crossings to :data:`PERIODIC_TOL` of its range, and
    so does the return time; p = 1…4 is the number of crossings per period, so
-   period-doubled orbits are recognised with their own period), ``diverged``, or
-   ``aperiodic``.
+   period-doubled orbits are recognised with their own period), ``transient``
+   (the mean peak-to-trough height of the window's thirds falls or rises
+   monotonically, by more than a tenth: not settled), ``diverged``, or ``aperiodic``.
 2. *Seed.*  From the state at the end of a periodic record the same map is marched
    for :data:`FIT_PERIODS` periods, one step per sample; the period is that of the
    record's returns, refined by least squares: the displacement samples ξⁿ are
@@ -104,7 +105,7 @@ class MarchedOrbit:
     """A classified march record and, when periodic, its seed and the branch it lies on."""
 
     run: MarchedRun
-    kind: str  #: "rest" | "periodic" | "aperiodic" | "diverged"
+    kind: str  #: "rest" | "periodic" | "transient" | "aperiodic" | "diverged"
     crossings: int = 0  #: upward mean-crossings of w_tip per period (periodic)
     period: float = math.nan  #: [s]
     w_tip_rms_over_h: float = math.nan  #: of the record's last quarter, about zero
@@ -165,6 +166,12 @@ def periodicity(tip: np.ndarray, beta: np.ndarray | None, dt: float, window: flo
         ret = tc[p:] - tc[:-p]
         if max(float(np.abs(q[p:] - q[:-p]).max()) for q in seq) < tol and np.ptp(ret) < tol * ret.mean():
             return "periodic", p, float(ret.mean() * dt), rms
+    # still decaying or growing: the peaks of the window's last third differ from its first third's by a tenth
+    pk = seq[0] - seq[1]
+    third = max(1, pk.size // 3)
+    a, m, b = pk[:third].mean(), pk[third:-third].mean() if pk.size > 2 * third else pk.mean(), pk[-third:].mean()
+    if abs(b / a - 1) > 0.1 and (a < m < b or a > m > b):
+        return "transient", 0, math.nan, rms
     return "aperiodic", 0, math.nan, rms
 
 
@@ -382,6 +389,10 @@ def continue_both_ways(hb: HarmonicBalance, y: np.ndarray, speed_range, *, known
         def watch(p):
             a, prev[0] = prev[0], p.y
             count[0] += 1
+            # through zero amplitude (a Hopf point of a rest state; beyond it the same orbits shifted by half a
+            # period): the oscillating parts of consecutive points point opposite ways
+            if float(a[hb.n: hb.size] @ p.y[hb.n: hb.size]) < 0:
+                return "zero_amplitude"
             Ua, Up = hb.speed(a), hb.speed(p.y)
             # back through the seed's speed on the seed: the branch is a closed curve (an isola)
             if count[0] > 5 and (Ua - U0) * (Up - U0) <= 0 and Ua != Up:
@@ -540,6 +551,9 @@ def _bands(orbits, lyapunov) -> list:
             j += 1
         members = [o for U in speeds[k: j + 1] for o in by[U] if o.kind == "aperiodic"]
         classes = {o.classification for o in members}
+        if not classes & {"chaotic", "quasi-periodic", "quasi-periodic/chaotic"}:
+            k = j + 1  # the Lyapunov run settled (decayed, periodic) or stayed transient: no band
+            continue
         kind = "chaotic" if "chaotic" in classes else "quasi-periodic" if "quasi-periodic" in classes else \
             "quasi-periodic/chaotic"
         lam = [o.lyapunov for o in members if math.isfinite(o.lyapunov)]
