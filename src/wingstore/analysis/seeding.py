@@ -17,8 +17,8 @@ What is done (:func:`seeded_branches`)
    crossing — repeats after p crossings to :data:`PERIODIC_TOL` of its range, and
    so does the return time; p = 1…4 is the number of crossings per period, so
    period-doubled orbits are recognised with their own period), ``transient``
-   (the mean peak-to-trough height of the window's thirds falls or rises
-   monotonically, by more than a tenth: not settled), ``diverged``, or ``aperiodic``.
+   (the peak-to-trough heights follow a linear trend — R² > 0.8 — that changes
+   them by more than 1.5 :data:`PERIODIC_TOL` over the window: not settled), ``diverged``, or ``aperiodic``.
 2. *Seed.*  From the state at the end of a periodic record the same map is marched
    for :data:`FIT_PERIODS` periods, one step per sample; the period is that of the
    record's returns, refined by least squares: the displacement samples ξⁿ are
@@ -47,7 +47,7 @@ What is done (:func:`seeded_branches`)
    branch, folds and all; grazing and Floquet stability follow as for the
    Hopf-started branches.
 5. *Bands.*  Speeds of the grid where no initial condition gives a periodic attractor
-   and some do not come to rest are marched again with the largest Lyapunov
+   and some do not come to rest (aperiodic or transient records) are marched again with the largest Lyapunov
    exponent (``wingstore.analysis.lyapunov``) and classified by
    ``wingstore.analysis.lco``'s rule: ``chaotic`` (λ > 2σ and the floor),
    ``quasi-periodic`` (λ ≈ 0 and incommensurate lines) or ``quasi-periodic/chaotic``;
@@ -160,18 +160,25 @@ def periodicity(tip: np.ndarray, beta: np.ndarray | None, dt: float, window: flo
     if b is not None and np.ptp(b) > 0:
         bc = b[up] + (tc - up) * (b[up + 1] - b[up])
         seq.append(bc[:-1] / np.ptp(b))
+    # still decaying or growing: the peak-to-trough heights follow a trend (a straight line explaining 80 % of
+    # their variance) that changes them by 1.5 tol over the window
+    pk = seq[0] - seq[1]
+    if pk.size >= 4:
+        j = np.arange(pk.size)
+        c1, c0 = np.polyfit(j, pk, 1)
+        var = float(np.var(pk))
+        r2 = 1 - float(np.var(pk - (c1 * j + c0))) / var if var > 0 else 0.0
+        trending = abs(c1) * (pk.size - 1) > 1.5 * tol * abs(pk.mean()) and r2 > 0.8
+    else:
+        trending = False
+    if trending:
+        return "transient", 0, math.nan, rms
     for p in range(1, max_crossings + 1):
         if seq[0].size < 3 * p:
             break
         ret = tc[p:] - tc[:-p]
         if max(float(np.abs(q[p:] - q[:-p]).max()) for q in seq) < tol and np.ptp(ret) < tol * ret.mean():
             return "periodic", p, float(ret.mean() * dt), rms
-    # still decaying or growing: the peaks of the window's last third differ from its first third's by a tenth
-    pk = seq[0] - seq[1]
-    third = max(1, pk.size // 3)
-    a, m, b = pk[:third].mean(), pk[third:-third].mean() if pk.size > 2 * third else pk.mean(), pk[-third:].mean()
-    if abs(b / a - 1) > 0.1 and (a < m < b or a > m > b):
-        return "transient", 0, math.nan, rms
     return "aperiodic", 0, math.nan, rms
 
 
@@ -244,8 +251,8 @@ def fit_orbit(xi: np.ndarray, dt: float, omega: float, H: int, scale: np.ndarray
         c, *_ = np.linalg.lstsq(E, Z, rcond=None)
         return float(np.linalg.norm(E @ c - Z)), c
 
-    r = minimize_scalar(lambda om: resid(om)[0], bounds=(omega * (1 - search), omega * (1 + search)),
-                        method="bounded", options=dict(xatol=1e-10 * omega))
+    r = minimize_scalar(lambda om: resid(om)[0] ** 2, bounds=(omega * (1 - search), omega * (1 + search)),
+                        method="bounded", options=dict(xatol=1e-12 * omega))
     om = float(r.x)
     res, c = resid(om)
     Xi = np.empty((H + 1, Z.shape[1]), complex)
@@ -532,9 +539,10 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
 def _bands(orbits, lyapunov) -> list:
     speeds = sorted({o.run.speed for o in orbits})
     by = {U: [o for o in orbits if o.run.speed == U] for U in speeds}
-    free = [U for U in speeds if not any(o.kind == "periodic" for o in by[U]) and any(o.kind == "aperiodic"
+    moving = ("aperiodic", "transient")
+    free = [U for U in speeds if not any(o.kind == "periodic" for o in by[U]) and any(o.kind in moving
                                                                                       for o in by[U])]
-    todo = [o for U in free for o in by[U] if o.kind == "aperiodic"]
+    todo = [o for U in free for o in by[U] if o.kind in moving]
     if todo:
         res = lyapunov([o.run for o in todo]) if lyapunov is not None else [(math.nan, math.nan,
                                                                             "quasi-periodic/chaotic")] * len(todo)
@@ -549,7 +557,7 @@ def _bands(orbits, lyapunov) -> list:
         j = k
         while j + 1 < len(speeds) and speeds[j + 1] in free:
             j += 1
-        members = [o for U in speeds[k: j + 1] for o in by[U] if o.kind == "aperiodic"]
+        members = [o for U in speeds[k: j + 1] for o in by[U] if o.kind in moving]
         classes = {o.classification for o in members}
         if not classes & {"chaotic", "quasi-periodic", "quasi-periodic/chaotic"}:
             k = j + 1  # the Lyapunov run settled (decayed, periodic) or stayed transient: no band
