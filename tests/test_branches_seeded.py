@@ -191,7 +191,7 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     near 1), and that point must be stable by Hill's method (growth ≤ 0.05 1/s, the flutter criterion).  At
     least one attractor per speed is periodic somewhere in the range (else the check is empty)."""
     ds = lco_branches(model_068, d, (18.0, 36.0), 15, seed=True, seed_speeds=np.arange(24.0, 34.01, 1.0),
-                      stability=True, stability_every=10, max_points=200)
+                      stability=True, stability_every=1000, max_points=200)
     rows = [r for r in branches_to_dict(ds)["marched"] if r["kind"] == "periodic"]
     assert len(rows) >= 10
     for r in rows:

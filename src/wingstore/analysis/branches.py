@@ -117,7 +117,8 @@ harmonic Ξ_0 = ξ*): without the von Kármán term the engaged system *is* the
 linear system shifted, so the branch leaves the linear flutter speed as a
 vertical segment (any amplitude up to grazing ±δ) and bends off after grazing.
 ``starts=("inside",)`` also starts from the onset of the spring-free system about
-ξ = 0 inside the gap.
+ξ = 0 inside the gap.  ``lco_branches(..., seed=True)`` adds branches continued both ways
+from the periodic attractors of a coarse march (``wingstore.analysis.seeding``).
 
 Stability: ``wingstore.analysis.floquet`` (Hill's method for maps; with a ``rate_force``
 its tangent map has velocity columns, derived there), at every point
