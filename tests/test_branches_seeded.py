@@ -98,7 +98,8 @@ def test_seeded_and_hopf_started_continuations_agree(freeplay_section):
     seeded orbits at five speeds of the upper and lower parts (off the vertical segment of linear orbits at the
     onset, where the speed does not tell orbits apart) are orbits of the Hopf branch (Newton from its
     interpolated point gives the same features to 1e-6).  Given the Hopf branch as known, the seed is
-    recognised on it and nothing new is continued."""
+    recognised on it and nothing new is continued.  Measured: fold 4.4e-13 m/s apart, lower end 1.1e-8 m/s from
+    the onset, features ≤ 2.2e-13."""
     p, hopf, ons, run = freeplay_section
     kind, _, T, _ = seeding.periodicity(run.tip_over_h, run.beta_deg, run.dt)
     assert kind == "periodic"
@@ -150,7 +151,9 @@ def test_branch_out_of_reach_of_the_onsets_is_found_from_the_march():
     5–40 m/s (the same balance by another route: 1e-6 m/s), the marched orbit stable by Hill's method, and
     the seeded orbit at 10.5 m/s must match the event-located integration started 0.5 % off it after 25
     periods to 1 % in α rms and frequency, its cycle peaks constant to 1e-3 (``test_branches``'s criterion: the map's O((ωΔt)²) ≈ 1e-4, the
-    truncation at H = 10 and the transient left by a multiplier of |ρ| = 0.92 per period)."""
+    truncation at H = 10 and the transient left by a multiplier of |ρ| = 0.92 per period).  Measured: fold
+    1.3e-12 m/s from the wide continuation's, growth -0.16 1/s, α rms 4.3e-4 and frequency 1.0e-5 off the
+    integration, cycle peaks constant to 8e-5."""
     p = section_problem(**SLIP)
     hopf, onsets = trace_branches(p, (5.0, 11.0), 10, starts=("inside",), stability=False, onset_range=(0.5, 60.0))
     assert abs(onsets["inside"].speed - 20.318) < 1e-2
