@@ -15,7 +15,7 @@ import pytest
 from test_branches import GAP, SECTION, _section_matrices, integrate_section, section_metrics, section_problem
 from wingstore.analysis import seeding
 from wingstore.analysis.branches import branches_to_dict, continue_branch, lco_branches, onset, trace_branches
-from wingstore.analysis.floquet import floquet_multipliers, orbit_states
+from wingstore.analysis.floquet import orbit_states
 
 KA = _section_matrices(10.0)[3]
 SLIP = dict(k_lin=KA, k_gap=-KA)  # pitch spring k_α within ±δ, none beyond: it slips

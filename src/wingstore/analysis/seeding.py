@@ -70,8 +70,8 @@ from .branches import (
 )
 
 __all__ = ["MarchedRun", "MarchedOrbit", "Band", "periodicity", "fit_orbit", "seed_orbit", "continue_both_ways",
-           "same_orbit_on", "march_wing", "march_problem", "seeded_branches", "PERIODIC_TOL", "FIT_PERIODS",
-           "SEED_TOL"]
+           "same_orbit_on", "march_wing", "march_problem", "seeded_branches", "wing_lyapunov", "add_march",
+           "march_to_dict", "PERIODIC_TOL", "FIT_PERIODS", "SEED_TOL", "SAME_TOL"]
 
 log = logging.getLogger(__name__)
 
