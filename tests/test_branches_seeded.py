@@ -241,7 +241,7 @@ print(len(br.points), time.perf_counter() - t)
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     n, seconds = out.split()
-    assert int(n) >= 90 or "max_points" not in n
+    assert int(n) >= 90  # 101 unless the upper end leaves the range first (measured 95)
     assert float(seconds) <= 10.0, out
 
 
