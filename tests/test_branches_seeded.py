@@ -187,8 +187,9 @@ def test_branch_out_of_reach_of_the_onsets_is_found_from_the_march():
 @pytest.mark.slow
 @pytest.mark.parametrize("d", [0.5, pytest.param(1.0, marks=pytest.mark.xfail(
     strict=True, reason="at 29 m/s the three marched orbits lie on the branch (amplitude <= 1.7e-3, frequency "
-                        "<= 1e-6) but Hill's method at H = 15 gives them a growth of +0.052 1/s, just above the "
-                        "0.05 1/s criterion (an e-folding of 19 s, which a 20 s march cannot show)"))])
+                        "<= 1e-6) but Hill's method at H = 15 gives them a growth of +0.052 1/s (a spurious pair "
+                        "rho = 1.006 +- 0.001i of the truncation: at H = 20 and 25 the orbit is stable, "
+                        "test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics)"))])
 def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     """y_s/c = 0.68, paper model, d = 0.5 and 1.0: the march at 24, 25, …, 34 m/s from I.C.1–3 (20 s) and the
     branches at H = 15 (Hopf-started and seeded).  Every periodic attractor of the march must lie on a branch
@@ -200,7 +201,8 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     27 m/s on are on one seeded branch over the whole range, 26 m/s: I.C.1–2 aperiodic), amplitude ≤ 1.9e-3,
     frequency ≤ 1.4e-5, all stable (growth ≤ +0.030 1/s at 27–29 m/s, ≤ −0.13 elsewhere); d = 1.0, 24 periodic
     records (rest at 24–25 m/s, the onset-started branch at 26 m/s, the seeded one from 28 m/s; 27 m/s chaotic,
-    λ = 5.1–6.3 1/s), amplitude ≤ 3.0e-3, frequency ≤ 1.1e-5, 21 of 24 stable (the xfail above)."""
+    λ = 5.1–6.3 1/s), amplitude ≤ 3.0e-3, frequency ≤ 1.1e-5, 21 of 24 stable at H = 15 (the xfail above; the
+    other three are stable with more harmonics)."""
     ds = lco_branches(model_068, d, (18.0, 36.0), 15, seed=True, seed_speeds=np.arange(24.0, 34.01, 1.0),
                       stability=True, stability_every=1000, max_points=200)
     rows = [r for r in branches_to_dict(ds)["marched"] if r["kind"] == "periodic"]
@@ -211,6 +213,29 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
         assert abs(r["hb_frequency_hz"] / r["frequency_hz"] - 1) < 0.015, r
     for r in rows:
         assert r["floquet_growth_1_s"] <= 0.05, r
+
+
+@pytest.mark.slow
+def test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics(model_068):
+    """The one deviation of the wing check (d = 1.0, 29 m/s): seeded at H = 15 the marched orbit has a pair of
+    multipliers ρ ≈ 1.006 ± 0.001i (growth +0.052 1/s, above the 0.05 1/s criterion); with more harmonics the
+    pair is gone and the orbit is stable, as the march says: at H = 20 and 25 the largest growth is -0.234 1/s
+    (the same to 1e-6 1/s, converged; measured) with the orbit's rms unchanged to 1e-6.  The test: stable at
+    H = 20 and 25 (growth < -0.1 1/s) and the two growths within 1e-3 1/s."""
+    from wingstore.analysis.branches import wing_problem
+    from wingstore.analysis.floquet import floquet_multipliers
+
+    p = wing_problem(model_068, 1.0, True)
+    run = seeding.march_wing(model_068, 1.0, [29.0], (3,), 20.0)[0]
+    kind, _, T, _ = seeding.periodicity(run.tip_over_h, run.beta_deg, run.dt)
+    assert kind == "periodic"
+    growth = []
+    for H in (20, 25):
+        hb, y, msg = seeding.seed_orbit(p, 29.0, run.final_state, T, H)
+        assert y is not None, msg
+        fr = floquet_multipliers(hb, y)
+        growth.append(float(np.log(np.abs(fr.nontrivial())).max() * hb.omega(y) / (2 * np.pi)))
+    assert max(growth) < -0.1 and abs(growth[0] - growth[1]) < 1e-3, growth
 
 
 @pytest.mark.slow
