@@ -303,8 +303,11 @@ class WingStore:
         return Runs(system=dataclasses.replace(self, study=study), histories=hist, metrics_=met, flutter_speed=uf)
 
     def branches(self, *, gap_ratio=None, speed_range: tuple[float, float] = (18.0, 34.0), harmonics: int = 15,
-                 stability: bool = True, stability_every: int = 1):
+                 stability: bool = True, stability_every: int = 1, seed: bool = False):
         """LCO branches in the flight speed with their Floquet stability, folds and bifurcations.
+
+        ``seed``: also continue from every periodic attractor a coarse march finds (speeds 1 m/s apart x
+        I.C.1-3; ``wingstore.analysis.seeding``), so the diagram holds the orbits no onset reaches.
 
         Returns
         -------
@@ -316,9 +319,11 @@ class WingStore:
         lo, hi = _speed_range(speed_range)
         gap = self.gap_ratio if gap_ratio is None else gap_ratio
         system = self.replace(gap_ratio=gap)
+        integ = self.integrator
         ds = lco_branches(system.model, system.gap_ratio, (lo, hi), harmonics,
-                          plate_nonlinearity=self.integrator.plate_nonlinearity, stability=stability,
-                          stability_every=max(int(stability_every), 1))
+                          plate_nonlinearity=integ.plate_nonlinearity, cubic_tol=integ.cubic_tol,
+                          max_amplitude_over_h=integ.max_tip_over_h, stability=stability,
+                          stability_every=max(int(stability_every), 1), seed=seed)
         ds.attrs["model"] = self.name
         return Branches(system=system, dataset=ds)
 
