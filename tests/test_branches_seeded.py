@@ -155,8 +155,11 @@ def test_branch_out_of_reach_of_the_onsets_is_found_from_the_march():
     1.3e-12 m/s from the wide continuation's, growth -0.16 1/s, α rms 4.3e-4 and frequency 1.0e-5 off the
     integration, cycle peaks constant to 8e-5."""
     p = section_problem(**SLIP)
-    hopf, onsets = trace_branches(p, (5.0, 11.0), 10, starts=("inside",), stability=False, onset_range=(0.5, 60.0))
-    assert abs(onsets["inside"].speed - 20.318) < 1e-2
+    o = onset(p, "inside", (0.5, 60.0))
+    assert abs(o.speed - 20.318) < 1e-2
+    # the onset's continuation kept to the range (lco_branches traces it from outside the range into it; here
+    # the seeding alone must find the branch)
+    hopf = [continue_branch(p, o, 10, (5.0, 11.0))]
     assert all(b.stop_reason == "speed_range" and len(b.points) <= 2 for b in hopf)
     run = _marched(9.5, 25 * GAP, 25.0, **SLIP)
     new, orbits, bands = seeding.seeded_branches(p, [run], 10, (5.0, 11.0), known=hopf, stability=True,
