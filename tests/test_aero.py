@@ -1,4 +1,4 @@
-"""Aerodynamic checks (issue 3): lattice, 2-D limit (Wagner, Theodorsen), ROM."""
+"""Aerodynamic checks: lattice, 2-D limit (Wagner, Theodorsen), ROM."""
 
 import numpy as np
 import pytest

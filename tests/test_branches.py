@@ -218,7 +218,7 @@ def test_orbit_is_an_invariant_circle_of_the_march(model_068):
 def test_trivial_multiplier_is_one(model_068):
     """Hill's method for maps uses the harmonic balance's own Galerkin (alias-free AFT of the cubic,
     exact contact integrals of the freeplay), whose Jacobian has the phase shift as an exact null vector:
-    with H_s = H the trivial multiplier is 1 to round-off (measured 1e-13…2e-12); 1e-6 is the issue's.
+    with H_s = H the trivial multiplier is 1 to round-off (measured 1e-13…2e-12); 1e-6 is the bound required.
     The AFT alternative for the freeplay (N_t = 16(H+1) samples) breaks the equivariance by its aliasing:
     its trivial multiplier is off by ~1e-3 (measured 3e-4…4e-3), which is why it is not the default."""
     for d, plate in ((0.0, True), (0.5, False), (0.5, True)):
@@ -356,7 +356,7 @@ def _march_metrics(span, d, cases_orbits, duration, config=None):
 def test_wing_stable_branches_match_long_marches(span, d, segments, request):
     """At ≥ 5 speeds of each stable piece of the branch (H = 15), the package's march (numba engine,
     60 s) started from the HB orbit's displacements at its tip maximum (velocities and aerodynamic states
-    zero: "near the orbit") must settle on it: 2 % in w_tip rms and 1 % in frequency (the issue's).
+    zero: "near the orbit") must settle on it: 2 % in w_tip rms and 1 % in frequency (the required accuracy).
     Measured ≤ 8e-4 and ≤ 1.3e-4: the same map, its Newton tolerance 1e-6, an FFT frequency over 30 s.
     The pieces at d = 0.5 are short: stable orbits coexist there (at 25.70 m/s two of them, A = 0.174 h
     and 0.264 h; the second piece's speeds start at 25.74 m/s, where the march from the tip maximum

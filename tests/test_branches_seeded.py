@@ -196,7 +196,7 @@ def test_branch_out_of_reach_of_the_onsets_is_found_from_the_march():
 def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     """y_s/c = 0.68, paper model, d = 0.5 and 1.0: the march at 24, 25, …, 34 m/s from I.C.1–3 (20 s) and the
     branches at H = 15 (Hopf-started and seeded).  Every periodic attractor of the march must lie on a branch
-    point at its speed within 3 % in w_tip rms and 1.5 % in frequency (the issue's; the march's own rms over
+    point at its speed within 3 % in w_tip rms and 1.5 % in frequency (the required accuracy; the march's own rms over
     its last 5 s against the balance's orbit, which the march has not quite reached where the multipliers are
     near 1), and that point must be stable by Hill's method (growth ≤ 0.05 1/s, the flutter criterion); at least
     20 of the 33 records are periodic (else the check is empty).  Measured (2-core machine, heavily shared: 805 s

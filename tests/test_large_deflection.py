@@ -192,7 +192,7 @@ def test_elastica_exact_and_published_and_von_karman_misses(strip):
     five-digit table values (Mattiasson 1981) at PL²/EI = 1, 2 (they agree with our elliptic values to
     their last digit, 5e-6).  Beam limit: a 1 × 1/8 strip (8 × 1 Argyris cells), ν = 0, so D b = EI
     exactly and there is no anticlastic curvature; h/L = 1/300, so extensibility changes the
-    deflections by O(α h²/12L²) ≈ 1e-6.  Tolerance: the issue's 1 % is asserted, and 1e-4 (measured
+    deflections by O(α h²/12L²) ≈ 1e-6.  Tolerance: the required 1 % is asserted, and 1e-4 (measured
     1e-6 … 3e-6) to guard the kinematics.  von Kármán theory on the same mesh (``theory="von_karman"``)
     is the linear beam for a cantilever (its in-plane field makes the strip inextensible and the curvature
     stays w''): δ_v = α/3, δ_h = α²/15; it misses by +2.8/+10.5/+35 % (vertical) and +4.7/+18/+66 %
@@ -239,7 +239,7 @@ def test_inextensible_cantilever_coefficients_and_backbone(strip, strip_rom):
     into the published form with α₁ = 4c₄ m²L⁷/EI and α₂ = μ m L³ (c₄, μ from ``single_mode``).
     Published (PUBLISHED_CANTILEVER, given to 4–5 digits): mode 1 α₁ = 40.44, α₂ = 4.597; mode 2 α₁ = 13418,
     α₂ = 144.7; ours 40.440, 4.5968, 13417, 144.73 (differences ≤ 0.02 %: the FE modes and the finite
-    membrane stiffness).  Tolerance: the issue's 5 % on each coefficient, and 0.2 % (ten times the
+    membrane stiffness).  Tolerance: the required 5 % on each coefficient, and 0.2 % (ten times the
     measured difference, still far below the 5 % bound) on the effective nonlinearity
     κ = 3α₁/(8ω²) − α₂/4 of the backbone ω/ω_L ≈ 1 + κ a² — a near cancellation for mode 1
     (1.2267 − 1.1492 = 0.0775; published coefficients give 0.0775), so that is the sharp test.
@@ -278,7 +278,7 @@ def test_stretching_dominated_strip_reproduces_von_karman_backbone():
     L = 0.5 m) rectangle on 16 × 4 cells, the shape sin(πx/L), u = v = 0 at the ends, v = 0 on the sides.
     When stretching dominates, the nonlinear-curvature energy (∝ D w'²w''², relative size D/(A L²) ≈ 3e-6)
     and the in-plane inertia (T_NL/T ≈ (W/L)² ≈ 1e-5) are negligible, so the backbone must equal the
-    existing von Kármán condensation's (P2 in-plane space there, Argyris here).  Tolerance: the issue's
+    existing von Kármán condensation's (P2 in-plane space there, Argyris here).  Tolerance: the required
     1 % at W/h ≤ 2 (measured ≤ 0.1 %), and 0.5 % against the exact elliptic Duffing backbone (the existing
     test's bound: P2/Argyris in-plane resolution of u ~ sin 2πx/L on 16 cells).
     """
@@ -383,7 +383,7 @@ def test_delta_plate_rom_vs_full_nonlinear_fe_coarse(delta12):
     alone: 0.26 %), so the remaining −1.2 % is the 10-mode restriction of w itself (15 modes: −0.38 %).
     On the force itself the polynomial's error ‖F_ROM − F_exact‖/‖F_exact‖ along the exact path is
     7e-6, 1.3e-4, 8.4e-4, 3.3e-3 at the four loads (F_exact = λQ − Ω²q at the exact equilibria).
-    Tolerances: the issue's 2 %; 0.1 % for ROM vs exact reduction (six times the measured 0.016 %);
+    Tolerances: the required 2 %; 0.1 % for ROM vs exact reduction (six times the measured 0.016 %);
     1 % on the force error.
     """
     modes, rom, vk, shell = delta12
@@ -398,7 +398,7 @@ def test_delta_plate_rom_vs_full_nonlinear_fe_default_mesh():
     +0.016 % at 0.2 c (force error 4.8e-3); so −1.80 % is the 10-mode restriction (15 modes −0.49 %,
     20 modes −0.11 %).  The existing von Kármán ROM is +0.61 %: the von Kármán full FE is +2.67 % more
     flexible than the exact one (large rotations stiffen) and its 10-mode ROM −2.0 % stiffer than its own
-    FE — two errors that cancel here.  Tolerance: the issue's 2 %.
+    FE — two errors that cancel here.  Tolerance: the required 2 %.
     """
     modes = plate_modes(Planform(), Plate())
     rom = large_deflection_model(modes)
@@ -471,7 +471,7 @@ def test_default_delta_plate_build_time_and_backbones():
     """The default delta plate (30 divisions, 10 modes): ROM build time and the backbones of modes 1–3.
 
     Build: measured 8–10 s on this idle 2-core machine, up to 21 s under other load (the first call
-    in a fresh environment also compiles one numba kernel, ~3 s); the issue's budget is about a minute, asserted with 2× margin for
+    in a fresh environment also compiles one numba kernel, ~3 s); the required budget is about a minute, asserted with 2× margin for
     a loaded machine.  Backbones ω_NL/ω_L at 1, 5, 10, 20, 50 h (single-mode reductions, exact periodic
     orbit): mode 1 1.00004 … 1.104 (von Kármán 1.0996), mode 2 … 4.19 (vK 4.53), mode 3 … 6.36 (vK 7.00).
     Asserted: hardening of all three and agreement with von Kármán within 1 % at A ≤ 5 h, where the

@@ -102,7 +102,7 @@ def test_bah_pk_flutter_on_the_decks_boxes(bah):
     lattice is incompressible (Nastran's own M = 0 and M = 0.2 matrices agree within 0.2 % here); the difference
     is the vortex lattice's chordwise discretisation on these boxes (10 a chord on the wing, 4 on the tail): with
     the boxes halved chordwise it is +4.1 % (the slow test below), as the Theodorsen check converges. Bound 6 %:
-    the issue's 5 % is met on the refined lattice only. Velocities near the flutter point only."""
+    the required 5 % is met on the refined lattice only. Velocities near the flutter point only."""
     from wingstore.nastran.pk import flutter_crossings, pk_sweep
 
     lat = ring_lattice(bah)
@@ -131,7 +131,7 @@ def test_bah_pk_vg_curves_follow_nastrans_summary(bah):
 def test_bah_pk_flutter_within_5_percent_with_the_chordwise_boxes_halved(tmp_path):
     """The same deck with CAERO1 NCHORD doubled (wing 20 x 20, tail 7 x 8 boxes; the splines' box ranges widened,
     the tail renumbered past the wing's boxes): measured 410.0 m/s (+4.1 %), 3.158 Hz (-0.6 %) against Nastran's
-    394.0 m/s, 3.178 Hz, the issue's 5 % bound."""
+    394.0 m/s, 3.178 Hz, the required 5 % bound."""
     import shutil
 
     from wingstore.nastran.pk import flutter_crossings, pk_sweep

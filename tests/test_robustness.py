@@ -411,7 +411,8 @@ def test_no_document_outside_the_repository_is_cited():
     import re
 
     pattern = re.compile(r"\bSPEC\b|\b[Ii]ssue\s*#?\d|\b[Ss]ession\s*\d|\b[Tt]he issue\b")
-    paths = [*REPO.joinpath("src").rglob("*.py"), *REPO.joinpath("docs").glob("*.md"), REPO / "README.md"]
+    paths = [*REPO.joinpath("src").rglob("*.py"), *REPO.joinpath("docs").glob("*.md"), REPO / "README.md",
+             *REPO.joinpath("tests").glob("*.py"), *REPO.joinpath("examples").glob("*.py")]
     hits = [f"{p.relative_to(REPO)}:{n}" for p in paths for n, line in enumerate(p.read_text().splitlines(), 1)
             if pattern.search(line)]
     assert not hits, hits

@@ -76,7 +76,7 @@ __all__ = ["MarchedRun", "MarchedOrbit", "Band", "periodicity", "fit_orbit", "se
 log = logging.getLogger(__name__)
 
 #: relative spread of the Poincaré returns (peaks, troughs, β at the crossing, return time) below which a record
-#: is periodic: the issue's amplitude check is 3 %, and a record whose returns still drift by more is not settled
+#: is periodic: the required amplitude check is 3 %, and a record whose returns still drift by more is not settled
 PERIODIC_TOL = 0.02
 #: periods of the fundamental marched one step per sample for the fit of the harmonics
 FIT_PERIODS = 3
