@@ -55,6 +55,7 @@ import logging
 import math
 import os
 import re
+import signal
 import socket
 import stat
 import threading
@@ -488,13 +489,46 @@ def _stop_executor(executor, client, abandon: bool) -> None:
             _bounded("closing the Dask client", client.close, timeout=SHUTDOWN_WAIT_S)
 
 
+class _DeferredInterrupt:
+    """Ctrl-C while the parent only waits for its workers: the SIGINT handler sets a flag that the wait loop turns
+    into ``KeyboardInterrupt`` at its next poll.  Raised from the handler itself, the exception can land inside a
+    garbage-collector or weakref callback, where Python prints and drops it and the sweep would run on."""
+
+    def __init__(self) -> None:
+        self.flag = threading.Event()
+        self.previous = None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # an inherited "ignore" stays
+            self.previous = signal.signal(signal.SIGINT, lambda signum, frame: self.flag.set())
+        return self
+
+    def check(self) -> None:
+        """Raise ``KeyboardInterrupt`` if Ctrl-C came since the last check."""
+        if self.flag.is_set():
+            self.flag.clear()
+            raise KeyboardInterrupt
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is not None:
+            signal.signal(signal.SIGINT, self.previous)
+
+
 def _wait_all(futures: dict, finish, client, scheduler) -> None:
-    """Collect finished batches; warn when a Dask cluster has no workers left."""
+    """Collect finished batches; warn when a Dask cluster has no workers left; Ctrl-C is seen within 0.25 s."""
+    with _DeferredInterrupt() as interrupt:
+        _collect(futures, finish, client, scheduler, interrupt)
+
+
+def _collect(futures: dict, finish, client, scheduler, interrupt) -> None:
     pending = set(futures)
     lonely_since = None
     warned = 0.0
     while pending:
-        done, pending = cf.wait(pending, timeout=2.0, return_when=cf.FIRST_COMPLETED)
+        interrupt.check()
+        done, pending = cf.wait(pending, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+        interrupt.check()
         for fut in done:
             finish(futures[fut], fut.result())
         if client is not None and pending:
