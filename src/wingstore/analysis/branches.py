@@ -1314,6 +1314,16 @@ def _grazing(branch: Branch, locate: bool, tol: float, max_iter: int):
 
 
 @one_blas_thread
+def analyse_branch(br: Branch, stability: bool, stability_harmonics, growth_tol: float, locate: bool, tol: float,
+                   max_iter: int, stability_every: int) -> None:
+    """A traced branch's grazing points and, with ``stability``, its Floquet stability (folds carry none)."""
+    _grazing(br, locate, tol, max_iter)
+    if stability:
+        _stability(br, stability_harmonics, growth_tol, locate, tol, max_iter, stability_every)
+        for f in br.folds:
+            f.floquet = None
+
+
 def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: int = 15, *,
                    starts=("engaged",), stability: bool = True, stability_harmonics: int | None = None,
                    stability_every: int = 1, growth_tol: float = GROWTH_TOL, locate: bool = True,
@@ -1336,11 +1346,7 @@ def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: 
         br = continue_branch(problem, o, harmonics, (min(lo, o.speed), max(hi, o.speed)), **continuation)
         tol = continuation.get("newton_tol", 1e-10)
         it = continuation.get("max_iter", 10)
-        _grazing(br, locate, tol, it)
-        if stability:
-            _stability(br, stability_harmonics, growth_tol, locate, tol, it, stability_every)
-            for f in br.folds:
-                f.floquet = None
+        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every)
         branches.append(br)
     return branches, onsets
 

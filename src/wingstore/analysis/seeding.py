@@ -483,7 +483,7 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     (branches, orbits, bands): the new :class:`~wingstore.analysis.branches.Branch` list (start ``seeded``), the
     :class:`MarchedOrbit` of every run, the :class:`Band` list.
     """
-    from .branches import GROWTH_TOL, _grazing, _stability
+    from .branches import GROWTH_TOL, analyse_branch
     from .floquet import floquet_multipliers
 
     growth_tol = GROWTH_TOL if growth_tol is None else growth_tol
@@ -518,11 +518,7 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
             continue
         br = continue_both_ways(hb, y, speed_range, known=known, max_points=max_points, newton_tol=tol, max_iter=it,
                                 min_amplitude=min_amplitude, ds_max=continuation.get("ds_max", 0.05), **adv)
-        _grazing(br, locate, tol, it)
-        if stability:
-            _stability(br, stability_harmonics, growth_tol, locate, tol, it, stability_every)
-            for f in br.folds:
-                f.floquet = None
+        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every)
         new.append(br)
         o.branch, o.seeded = n0 + len(new) - 1, True
         known.append(_Known(branch=br, index=o.branch))
