@@ -427,25 +427,53 @@ def beta0_study(cfg: ModelConfig, points: int, duration: float, progress: bool =
         attrs=provenance(cfg) | {"speed_m_s": st["speed_m_s"], "store_span": st["store_span"]})
 
 
-def _branch_case(cfg: ModelConfig, span: float, gap: float, uf: float, p: "Plan", diagram: bool, transitions: bool):
+def _seed_ratios(p: "Plan") -> np.ndarray:
+    """U/Uf of the marches that seed the branches (the plan's branch range, its seed step)."""
+    lo, hi = p.branch_range
+    return np.round(np.arange(lo, hi + 1e-9, p.seed_step), 6)
+
+
+def seed_marches(cfg: ModelConfig, jobs: dict, p: "Plan") -> dict:
+    """The marches that seed the branches of one model, every (span, gap) of ``jobs`` ({(span, gap): (Uf,
+    ics)}) in one batch of the engine (``simulate``, the modes recorded for the seeds' fits): {(span, gap):
+    [MarchedRun]} in the order of ``seeding.march_wing`` (speeds, then initial conditions)."""
+    from .analysis.branches.seeding import marched_runs
+    from .analysis.simulate import simulate
+    from .config import Case, InitialCondition
+
+    cases, keys = [], []
+    for (s, d), (uf, ics) in jobs.items():
+        for u in _seed_ratios(p) * uf:
+            for i in ics:
+                cases.append(Case(store_span=s, speed=float(u), gap_ratio=d, ic=InitialCondition.paper(i)))
+                keys.append((s, d))
+    runs = marched_runs(simulate(cases, config=cfg, duration=p.seed_duration, record_modes=True))
+    out = {k: [] for k in jobs}
+    for k, r in zip(keys, runs):
+        out[k].append(r)
+    return out
+
+
+def _branch_case(cfg: ModelConfig, span: float, gap: float, uf: float, p: "Plan", diagram: bool, transitions: bool,
+                 runs=None):
     """One (model, span, gap) of :func:`branch_studies` (top level so a worker process can run it): the branches
-    seeded from a march over the plan's U/Uf range (with Floquet stability for a diagram) and, for a transition
-    case, Up and the jump from them (``analysis.transitions.path_transitions``, switches bisected by marching
-    I.C.1 for the sweep's record length)."""
+    seeded from a march over the plan's U/Uf range (``runs``, or marched here; with Floquet stability for a
+    diagram) and, for a transition case, Up and the jump from them (``analysis.transitions.path_transitions``,
+    switches bisected by marching I.C.1 for the sweep's record length)."""
     from .analysis.branches import lco_branches
     from .analysis.transitions import march_speeds, path_transitions, seeded_wing_branches
     from .model import build_model
 
     lo, hi = p.branch_range
-    ratios = np.round(np.arange(lo, hi + 1e-9, p.seed_step), 6)
+    ratios = _seed_ratios(p)
     model = build_model(cfg.with_store_span(span))
     if diagram:
         ds = lco_branches(model, gap, (lo * uf, hi * uf), p.branch_harmonics, stability_every=p.branch_stability_every,
                           max_points=p.branch_max_points, seed=True, seed_speeds=ratios * uf, seed_ics=(1, 2, 3),
-                          seed_duration=p.seed_duration, seed_lyapunov=False)
+                          seed_duration=p.seed_duration, seed_lyapunov=False, seed_runs=runs)
     else:  # what the transitions need: the branches through the march's attractors (I.C.1), no stability
         ds = seeded_wing_branches(model, gap, (lo * uf, hi * uf), ratios * uf, p.branch_harmonics,
-                                  max_points=p.branch_max_points, duration=p.seed_duration)
+                                  max_points=p.branch_max_points, duration=p.seed_duration, runs=runs)
     ds.attrs.update(provenance(cfg))
     res = None
     if transitions:
@@ -469,8 +497,14 @@ def branch_studies(cfgs: dict, uf: dict, p: Plan, progress: bool = False, worker
 
     jobs = {}
     for m, cfg in cfgs.items():
-        for s, d in dict.fromkeys([*p.branch_cases, *p.transition_cases]):
-            jobs[(m, s, d)] = (cfg, s, d, uf[m][s], p, (s, d) in p.branch_cases, (s, d) in p.transition_cases)
+        pairs = dict.fromkeys([*p.branch_cases, *p.transition_cases])
+        # the seeding marches of the model's every case in one batch here (the engine is efficient at large
+        # batches and uses every core); the continuations then run in the worker processes
+        runs = seed_marches(cfg, {(s, d): (uf[m][s], (1, 2, 3) if (s, d) in p.branch_cases else (1,))
+                                  for s, d in pairs}, p)
+        for s, d in pairs:
+            jobs[(m, s, d)] = (cfg, s, d, uf[m][s], p, (s, d) in p.branch_cases, (s, d) in p.transition_cases,
+                               runs[(s, d)])
     out = {}
     executor, _ = _executor(min(workers, len(jobs)), None)
     abandon = True

@@ -237,7 +237,17 @@ def _units(glist: list[_Group], lanes: int):
     return unit_cases, lane_group, block_start, block_group, n_blocks
 
 
-def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float, config: ModelConfig):
+def _sensor_rows(model, record_modes: bool) -> tuple[np.ndarray, tuple]:
+    """(M, N) ψ of the recorded sensors and their names: the named ones, then (``record_modes``) each mode."""
+    psi, names = model.psi_sensors, tuple(x.name for x in model.config.sensors)
+    if record_modes:
+        N = model.wing.n_modes
+        psi, names = np.vstack([psi, np.eye(N)]), names + tuple(f"q{i + 1}" for i in range(N))
+    return psi, names
+
+
+def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float, config: ModelConfig,
+             record_modes: bool = False):
     """The engine's :class:`~wingstore.analysis.engine.Problem` and initial :class:`~wingstore.analysis.engine.State`."""
     lay = glist[0].system.layout
     if {g.system.layout.size for g in glist} != {lay.size}:
@@ -271,7 +281,7 @@ def _problem(cases, glist: list[_Group], integrator: Integrator, duration: float
                     A[ci, r] = a * c if c != 1.0 else a
     n_rec = int(steps.max()) // integrator.record_every + 1
     wing = glist[0].model.wing
-    psi_s = glist[0].model.psi_sensors
+    psi_s = _sensor_rows(glist[0].model, record_modes)[0]
     chans = engine.channels(lay.n_stores, psi_s.shape[0])
     need = len(chans) * 4 * C * n_rec + 8 * C * n * 4
     if need > memory_limit():
@@ -331,7 +341,7 @@ def _validate(cases, duration, config, integrator, lyapunov) -> tuple:
 
 def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator | None = None,
              duration: float = 10.0, progress=None, stop=None, lyapunov: bool = False,
-             configs=None, build=None) -> TimeHistories:
+             configs=None, build=None, record_modes: bool = False) -> TimeHistories:
     """March a batch of cases at once.
 
     Parameters
@@ -357,18 +367,24 @@ def simulate(cases, *, config: ModelConfig | None = None, integrator: Integrator
     build
         Optional callable ``build(config) -> AeroelasticModel`` in place of :func:`~wingstore.model.build_model`
         (``wingstore.nastran.source.model_on_source``: the modes of a modal file).
+    record_modes
+        Also record every wing mode's displacement q_i [m per unit mode] as sensor channels ``q1`` … ``qN``
+        after the named sensors (``TimeHistories.sensor_w``; their accelerations in ``sensor_accel``): the
+        state's displacements with the stores' pitches (``betas_deg``), e.g. to fit a periodic orbit's harmonics.
     """
     cases, duration, config, integrator = _validate(cases, duration, config, integrator, lyapunov)
+    check_value("record_modes", record_modes, "bool")
     for name, fun in (("progress", progress), ("stop", stop)):
         if fun is not None and not (callable(fun) if name == "progress" else hasattr(fun, "is_set")):
             raise ConfigError(f"{name}: expected {'a callable' if name == 'progress' else 'a threading.Event'} "
                               f"or None, got {type(fun).__name__}")
     with one_blas_thread():
         return _simulate(cases, config, integrator, duration, progress, stop, lyapunov,
-                         _check_configs(config, configs, len(cases)), build)
+                         _check_configs(config, configs, len(cases)), build, record_modes)
 
 
-def _simulate(cases, config, integrator, duration, progress, stop, lyapunov, configs=None, build=None) -> TimeHistories:
+def _simulate(cases, config, integrator, duration, progress, stop, lyapunov, configs=None, build=None,
+              record_modes: bool = False) -> TimeHistories:
     lam = err = rounds = None
     if lyapunov:  # each case marched with a twin (cases C..2C-1), the step solved tightly
         from .lyapunov import lyapunov_integrator, march_with_lyapunov
@@ -377,11 +393,11 @@ def _simulate(cases, config, integrator, duration, progress, stop, lyapunov, con
         glist = _groups(cases, config, integrator, configs, build)
         for g in glist:
             g.index += [ci + len(cases) for ci in g.index]
-        p, s, group_of = _problem(cases + cases, glist, integrator, duration, config)
+        p, s, group_of = _problem(cases + cases, glist, integrator, duration, config, record_modes)
         s, lam, err, rounds = march_with_lyapunov(p, s, glist, group_of, progress=progress, stop=stop)
     else:
         glist = _groups(cases, config, integrator, configs, build)
-        p, s, group_of = _problem(cases, glist, integrator, duration, config)
+        p, s, group_of = _problem(cases, glist, integrator, duration, config, record_modes)
         engine.march(p, s, progress=progress, stop=stop)
     if progress is not None:
         progress(1.0)
@@ -408,7 +424,7 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
     out = {k: [] for k in engine.CHANNELS}
     t_list = []
     model0 = glist[0].model
-    S, M_s = model0.n_stores, model0.psi_sensors.shape[0]
+    S, M_s = model0.n_stores, p.psi_sensors.shape[0]
     more = max(S - 1, 0)
     betas, rates, sw, sa = [], [], [], []
     for ci in range(C):
@@ -433,7 +449,7 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
         first_mode_hz=f1, thickness=config.plate.thickness, chord=config.planform.root_chord, plate_theory=config.plate.theory, work=s.work[:C].copy(),
         final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err, lyapunov_rounds=rounds,
         store_names=model0.config.store_names, betas_deg=betas if S else None, beta_rates_deg=rates if S else None,
-        sensor_names=tuple(x.name for x in model0.config.sensors), sensor_w=sw, sensor_accel=sa,
+        sensor_names=_sensor_rows(model0, M_s > model0.psi_sensors.shape[0])[1], sensor_w=sw, sensor_accel=sa,
     )
 
 

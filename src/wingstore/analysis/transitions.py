@@ -316,21 +316,23 @@ def jump_from_branches(ds, flutter_speed: float, large: float = LARGE_AMPLITUDE,
 
 
 def seeded_wing_branches(model, gap_ratio: float, speed_range, seed_speeds, harmonics: int = 4, *,
-                         max_points: int = 60, duration: float = 20.0, ics=(1,)):
+                         max_points: int = 60, duration: float = 20.0, ics=(1,), runs=None):
     """Branches seeded from a march of the wing ``model`` only (no Hopf-started branch, no Floquet stability):
     what :func:`march_path` needs, at a fraction of :func:`~wingstore.analysis.branches.lco_branches`' cost.
 
     The march at ``seed_speeds`` [m/s] from the paper's ``ics`` (``seeding.march_wing``), each periodic
     attractor refined and continued both ways within ``speed_range`` (``seeding.seeded_branches``, at most
     ``max_points`` points each way), the onset of the rest point (``branches.onset``); returns the Dataset of
-    ``lco_branches`` (``branches.branches_dataset`` with the marched records, ``seeding.add_march``)."""
+    ``lco_branches`` (``branches.branches_dataset`` with the marched records, ``seeding.add_march``).  ``runs``:
+    that march, done already (``seeding.marched_runs``; e.g. several wings' in one batch)."""
     from .branches import branches_dataset, onset, wing_problem
     from .seeding import add_march, march_wing, seeded_branches
 
     problem = wing_problem(model, gap_ratio)
     lo, hi = (float(v) for v in speed_range)
     onsets = {"engaged": onset(problem, "engaged")}
-    runs = march_wing(model, gap_ratio, seed_speeds, ics, duration)
+    if runs is None:
+        runs = march_wing(model, gap_ratio, seed_speeds, ics, duration)
     new, orbits, bands = seeded_branches(problem, runs, harmonics, (lo, hi), stability=False, max_points=max_points)
     for br in new:  # the points inside the range (as lco_branches keeps them)
         br.points = [p for p in br.points if lo <= br.hb.speed(p.y) <= hi]

@@ -165,7 +165,8 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     new = []
     for o in sorted((o for o in orbits if o.kind == "periodic"), key=lambda o: (o.run.speed, o.run.ic)):
         hb, y, msg = seed_orbit(problem, o.run.speed, o.run.final_state, o.period, harmonics, newton_tol=tol,
-                                **hb_kw)
+                                samples=o.run.xi if abs(o.run.dt - problem.system(o.run.speed).dt) <= 1e-12 * o.run.dt
+                                else None, **hb_kw)
         o.message = msg
         if y is None:
             log.info("march %s at %.4g m/s: %s", o.run.ic, o.run.speed, msg)

@@ -67,7 +67,7 @@ from .harmonic import HarmonicBalance
 from .problem import BranchProblem, one_blas_thread
 
 __all__ = ["MarchedRun", "MarchedOrbit", "Band", "periodicity", "fit_orbit", "seed_orbit", "same_orbit_on",
-           "march_wing", "march_problem", "PERIODIC_TOL", "FIT_PERIODS", "SEED_TOL", "SAME_TOL"]
+           "march_wing", "marched_runs", "march_problem", "PERIODIC_TOL", "FIT_PERIODS", "SEED_TOL", "SAME_TOL"]
 
 #: relative spread of the Poincaré returns (peaks, troughs, β at the crossing, return time) below which a record
 #: is periodic: the required amplitude check is 3 %, and a record whose returns still drift by more is not settled
@@ -92,6 +92,9 @@ class MarchedRun:
     beta_deg: np.ndarray | None
     final_state: np.ndarray | None
     status: str = "ok"  #: "ok" | "diverged"
+    #: (samples, n_dof) the displacements ξ at the record's last samples (step ``dt``), ending at
+    #: ``final_state``: the fit of a seed's harmonics reads them instead of marching on (None: it marches)
+    xi: np.ndarray | None = None
 
 
 @dataclass(kw_only=True, eq=False)
@@ -188,15 +191,33 @@ def march_wing(model, gap_ratio: float, speeds, ics=(1, 2, 3), duration: float =
     cases = [Case(store_span=span, speed=float(U), gap_ratio=gap_ratio, ic=initial_condition(i))
              for U in speeds for i in ics]
     hist = simulate(cases, config=model.config, integrator=Integrator(plate_nonlinearity=plate_nonlinearity),
-                    duration=duration, lyapunov=lyapunov)
-    runs = [MarchedRun(speed=c.speed, ic=c.ic.name, dt=float(hist.dt[k]) * hist.record_every,
-                       tip_over_h=np.asarray(hist.tip_over_h[k]), beta_deg=np.asarray(hist.beta_deg[k]),
-                       final_state=np.asarray(hist.final_state[k]), status=hist.status[k])
-            for k, c in enumerate(cases)]
+                    duration=duration, lyapunov=lyapunov, record_modes=True)
+    runs = marched_runs(hist)
     if lyapunov:
         from ..lco import lco_metrics
 
         return runs, lco_metrics(hist)
+    return runs
+
+
+def marched_runs(hist, tail: float = 0.25) -> list:
+    """The :class:`MarchedRun` of each record of ``hist`` (``simulate(..., record_modes=True)``), with the
+    displacements ξ (the modes', then the stores' pitches) over the last ``tail`` of each record (the part a
+    record is classified on, :func:`periodicity`), from which a seed's harmonics are fitted."""
+    N = 0 if hist.sensor_w is None else sum(1 for n in hist.sensor_names if n.startswith("q"))
+    runs = []
+    for k, c in enumerate(hist.cases):
+        xi = None
+        n = np.asarray(hist.tip_over_h[k]).size
+        if N and n > 1:
+            m = max(int(n * tail), 2)
+            rows = [np.asarray(hist.sensor_w[k][-N:, n - m:], float)]
+            if hist.betas_deg is not None:
+                rows.append(np.radians(np.asarray(hist.betas_deg[k][:, n - m:], float)))
+            xi = np.vstack(rows).T
+        runs.append(MarchedRun(speed=c.speed, ic=c.ic.name, dt=float(hist.dt[k]) * hist.record_every,
+                               tip_over_h=np.asarray(hist.tip_over_h[k]), beta_deg=np.asarray(hist.beta_deg[k]),
+                               final_state=np.asarray(hist.final_state[k]), status=hist.status[k], xi=xi))
     return runs
 
 
@@ -237,7 +258,8 @@ def _design(n_samples: int, theta: float, H: int) -> np.ndarray:
 
 def fit_orbit(xi: np.ndarray, dt: float, omega: float, H: int, scale: np.ndarray, search: float = 0.02):
     """Harmonics Ξ_k (H+1, n) and ω of samples ξⁿ (N, n) at the steps, by least squares with ω refined (module
-    docstring, step 2).  Returns (Ξ, ω, relative rms residual)."""
+    docstring, step 2); the phase is that of the first sample (``dt`` < 0: samples going back in time from it).
+    Returns (Ξ, ω, relative rms residual)."""
     Z = xi / scale
 
     def resid(om):
@@ -281,17 +303,21 @@ def _canonical(hb: HarmonicBalance, y: np.ndarray, odd: bool) -> np.ndarray:
 @one_blas_thread
 def seed_orbit(problem: BranchProblem, speed: float, state: np.ndarray, period: float, harmonics: int, *,
                fit_periods: int = FIT_PERIODS, newton_tol: float = 1e-10, max_iter: int = 30, n_time=None,
-               freeplay: str = "exact"):
+               freeplay: str = "exact", samples=None):
     """The harmonic-balance orbit of the marched attractor through the full ``state`` at ``speed`` (module
-    docstring, step 2).  Returns (hb, y, message): y None when the seed is not accepted."""
+    docstring, step 2).  ``samples`` (ξ at the steps up to ``state``, ``MarchedRun.xi``): fitted when they span
+    ``fit_periods`` periods, else the orbit is marched on from ``state`` by the problem's map.  Returns
+    (hb, y, message): y None when the seed is not accepted."""
     from ..floquet import march
 
     sy = problem.system(speed)
     n = int(math.ceil(fit_periods * period / sy.dt)) + 1
-    X = march(problem, speed, state, n)
-    xi = X[:, problem.displacement]
+    if samples is not None and len(samples) >= n:  # the record's last steps, read backwards in time from
+        xi, dt = np.asarray(samples, float)[::-1][:n], -sy.dt  # ``state``: the phase of the orbit at ``state``
+    else:
+        xi, dt = march(problem, speed, state, n)[:, problem.displacement], sy.dt
     hb0 = HarmonicBalance(problem, harmonics, 2 * np.pi / period, speed, n_time=n_time, freeplay=freeplay)
-    Xi, om, res = fit_orbit(xi, sy.dt, 2 * np.pi / period, harmonics, hb0.s)
+    Xi, om, res = fit_orbit(xi, dt, 2 * np.pi / period, harmonics, hb0.s)
     hb = HarmonicBalance(problem, harmonics, om, speed, n_time=n_time, freeplay=freeplay)
     y0 = hb.to_y(Xi, om, speed)
     e = np.zeros(y0.size)
