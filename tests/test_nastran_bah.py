@@ -181,7 +181,7 @@ def test_cli_refuses_a_flutter_card_the_deck_does_not_have(tmp_path, capsys):
 def test_cli_runs_the_decks_mach_02_flutter_card_on_the_same_models_modes(tmp_path, capsys):
     """bah_plane.bdf (FLUTTER 502: PK, M = 0.2, 30-450 m/s) is the same model as the modes run's deck (its INCLUDEd
     structure, aerodynamics and splines are identical files): its modes come from that run's F06. Measured
-    416.0 m/s (+5.6 %, as test_bah_pk_flutter_on_the_decks_boxes; bound 6 %)."""
+    405.5 m/s (+2.9 %, as test_bah_pk_flutter_on_the_decks_boxes; bound: the required 5 %)."""
     from wingstore.cli import main
 
     main(["import-nastran", str(BAH / "bah_plane.bdf"), "--modes", str(MODES), "--out", str(tmp_path / "a.nc"),
@@ -189,7 +189,7 @@ def test_cli_runs_the_decks_mach_02_flutter_card_on_the_same_models_modes(tmp_pa
     out = json.loads(capsys.readouterr().out)
     assert "not matched" in out["flutter_note"]
     (c,) = out["flutter"][0]["crossings"]
-    assert c["mode"] == 4 and abs(c["speed_m_s"] / 394.0 - 1) < 0.06
+    assert c["mode"] == 4 and abs(c["speed_m_s"] / 394.0 - 1) < 0.05
 
 
 def _write_msc_h5(path, f06):

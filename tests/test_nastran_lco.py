@@ -47,7 +47,9 @@ def test_rational_approximation_flutter_speed_against_pk(case):
 
     native, ac, lat, sys = case
     u_ss = sys.flutter_speed(np.linspace(8.0, 40.0, 33))
-    res = pk_matrices(sys.M, sys.K, sys.C, gaf_table(ac, lat), lat.refc, np.linspace(8.0, 40.0, 25), 1.225)
+    # the same loads as the fit (spring_system's default: the ring loads)
+    res = pk_matrices(sys.M, sys.K, sys.C, gaf_table(ac, lat, load="ring"), lat.refc, np.linspace(8.0, 40.0, 25),
+                      1.225)
     u_pk = flutter_crossings(res)[0][0]
     assert abs(u_ss / u_pk - 1) < 0.015
 
@@ -82,7 +84,7 @@ def test_lco_convergence_with_the_number_of_modes_and_the_remedies(case):
     st = native.structure
     M, K, a, k = st.mass, st.stiffness, st.spring_vector, st.store.spring
     plate = plate_aircraft(native)  # the same boxes: the same lattice
-    Qp = {float(x): gaf(plate, lat, float(x)) for x in K_FIT}
+    Qp = {float(x): gaf(plate, lat, float(x), load="ring") for x in K_FIT}  # spring_system's loads
     n = M.shape[0]
 
     def Q(x):

@@ -57,8 +57,7 @@ def test_summary_is_read_back_by_the_f06_reader(ac, run, tmp_path):
 def test_crossing_of_the_summary_against_nastrans_parsed_summary(ac, run, tmp_path):
     """Nastran's FLUTTER SUMMARY (parsed from bah_plane.f06, subcase 2): the damping of point 4 rises through zero
     at 394.0 m/s, 3.178 Hz. The same crossing found in our summary (read back from its text) is on point 4 too,
-    at 416 m/s, 3.146 Hz: +5.6 %, -1.0 % (the lattice's chordwise error on the deck's boxes, docs/nastran.md;
-    bounds 6 % and 2 %)."""
+    at 405.5 m/s, 3.168 Hz: +2.9 %, -0.3 % (bounds: the required 5 %, and 2 %)."""
     nas = reference_points(read_f06(NASTRAN_F06).flutter_points(), density_ratio=1.0, mach=0.2)
     assert len(nas) == 10
     (v_n, f_n, point_n), *_ = nastran_crossings(nas)
@@ -67,7 +66,7 @@ def test_crossing_of_the_summary_against_nastrans_parsed_summary(ac, run, tmp_pa
     f06.write_text(run["results"][0].summary(mach=0.2, density_ratio=1.0, modes=ac.mode))
     (v, f, point), *_ = nastran_crossings(read_f06(f06).flutter_points())
     assert point == point_n
-    assert abs(v / v_n - 1) < 0.06 and abs(f / f_n - 1) < 0.02
+    assert abs(v / v_n - 1) < 0.05 and abs(f / f_n - 1) < 0.02
 
 
 def test_vg_curves_are_drawn_beside_nastrans_points(run, tmp_path):

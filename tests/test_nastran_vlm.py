@@ -73,9 +73,9 @@ def test_steady_rings_equal_the_projects_planar_horseshoes(bah):
 def test_two_dimensional_limit_is_theodorsen(bah):
     """A rectangular wing of aspect ratio 40 (semi-span 20 chords with SYMXZ) plunging: the lift of the root
     strip per unit span tends to Theodorsen's L/q = h (2π k² - 4π i k C(k)), b the semichord, k = ωb/U.
-    Measured with 8 boxes a chord: 1.2 %, 2.4 %, 3.2 % at k = 0.05, 0.1, 0.2 (5.8 % at 0.5); the error falls as
-    the chord is refined (16 boxes: 0.9 %, 1.8 %, 2.1 %, 3.6 %); tolerance 3.5 % up to twice the BAH flutter
-    reduced frequency (k = 0.1)."""
+    Measured with 8 boxes a chord, the boxes' doublet loads: 0.9 %, 1.8 %, 1.9 % at k = 0.05, 0.1, 0.2 (3.0 % at
+    0.5); the ring loads: 1.2 %, 2.4 %, 3.2 % (5.8 %). Tolerances 2.5 % and 3.5 % up to twice the BAH flutter
+    reduced frequency (k = 0.1): the aspect ratio's own 3-D effect and the chordwise discretisation."""
     chord = 1.0
     ac, y, x = _rect(bah, chord, 20.0, 30, 8)
     nb = len(ac.box_id)
@@ -86,30 +86,29 @@ def test_two_dimensional_limit_is_theodorsen(bah):
     motion[1, :8, :3] = ac.box_normal[:8]
     ac2 = dataclasses.replace(ac, box_motion=motion, mode=np.array([1, 2]))
     width = y[1] - y[0]
-    for k, tol in ((0.05, 0.035), (0.1, 0.035), (0.2, 0.035)):
-        Q = gaf(ac2, lat, k)
-        lift = Q[1, 0] / width  # force along the normal (up) per unit span and unit plunge h (up)
-        C = hankel2(1, k) / (hankel2(1, k) + 1j * hankel2(0, k))
-        # Theodorsen, h up: L = -πρb²ḧ - 2πρUbC(k)ḣ, so L/q = 2πk² - 4πikC(k) per unit h (b = REFC/2)
-        theo = 2 * np.pi * k ** 2 - 4j * np.pi * k * C
-        assert abs(lift - theo) < tol * abs(theo), k
+    for load, tol in (("doublet", 0.025), ("ring", 0.035)):
+        for k in (0.05, 0.1, 0.2):
+            Q = gaf(ac2, lat, k, load=load)
+            lift = Q[1, 0] / width  # force along the normal (up) per unit span and unit plunge h (up)
+            C = hankel2(1, k) / (hankel2(1, k) + 1j * hankel2(0, k))
+            # Theodorsen, h up: L = -πρb²ḧ - 2πρUbC(k)ḣ, so L/q = 2πk² - 4πikC(k) per unit h (b = REFC/2)
+            theo = 2 * np.pi * k ** 2 - 4j * np.pi * k * C
+            assert abs(lift - theo) < tol * abs(theo), (load, k)
 
 
 def test_bah_pk_flutter_on_the_decks_boxes(bah):
     """Nastran SOL 145, PK, M = 0.2, rho = 1.225 (bah_plane.f06): V_f = 394.0 m/s, f_f = 3.178 Hz on the root
-    that starts at 3.75 Hz. The ring lattice on the deck's own 228 boxes with the SPLINE2 box motions, all ten
-    modes (rigid plunge and pitch included), PK as Nastran: measured 416.1 m/s (+5.6 %), 3.146 Hz (-1.0 %). The
-    lattice is incompressible (Nastran's own M = 0 and M = 0.2 matrices agree within 0.2 % here); the difference
-    is the vortex lattice's chordwise discretisation on these boxes (10 a chord on the wing, 4 on the tail): with
-    the boxes halved chordwise it is +4.1 % (the slow test below), as the Theodorsen check converges. Bound 6 %:
-    the required 5 % is met on the refined lattice only. Velocities near the flutter point only."""
+    that starts at 3.75 Hz. The lattice on the deck's own 228 boxes with the SPLINE2 box motions and the boxes'
+    doublet loads, all ten modes (rigid plunge and pitch included), PK as Nastran: measured 406.0 m/s (+3.0 %),
+    3.168 Hz (-0.3 %); the ring loads gave 416.1 m/s (+5.6 %). Bound: the required 5 %. Velocities near the
+    flutter point only."""
     from wingstore.nastran.pk import flutter_crossings, pk_sweep
 
     lat = ring_lattice(bah)
     res = pk_sweep(bah, lat, np.linspace(360.0, 450.0, 4), 1.225, k_grid=np.concatenate([[0.0], np.geomspace(2e-3, 1.5, 16)]))
     (vf, ff, root), *_ = flutter_crossings(res)
     assert root == 3  # the fourth mode's root (3.75 Hz at rest)
-    assert abs(vf / 394.0 - 1) < 0.06 and abs(ff / 3.178 - 1) < 0.02
+    assert abs(vf / 394.0 - 1) < 0.05 and abs(ff / 3.178 - 1) < 0.02
 
 
 @pytest.mark.slow
@@ -130,8 +129,8 @@ def test_bah_pk_vg_curves_follow_nastrans_summary(bah):
 @pytest.mark.slow
 def test_bah_pk_flutter_within_5_percent_with_the_chordwise_boxes_halved(tmp_path):
     """The same deck with CAERO1 NCHORD doubled (wing 20 x 20, tail 7 x 8 boxes; the splines' box ranges widened,
-    the tail renumbered past the wing's boxes): measured 410.0 m/s (+4.1 %), 3.158 Hz (-0.6 %) against Nastran's
-    394.0 m/s, 3.178 Hz, the required 5 % bound."""
+    the tail renumbered past the wing's boxes): measured 404.4 m/s (+2.6 %), 3.169 Hz (-0.3 %) with 10 m/s velocity
+    steps (the ring loads: 409.5 m/s) against Nastran's 394.0 m/s, 3.178 Hz, the required 5 % bound."""
     import shutil
 
     from wingstore.nastran.pk import flutter_crossings, pk_sweep

@@ -203,7 +203,7 @@ class SpringSystem:
 
 
 def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: float | None = None, n_modes=None,
-                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None) -> SpringSystem:
+                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None, load: str = "ring") -> SpringSystem:
     """The modal model of an imported aircraft with a named spring (CELAS ``spring`` or ``grids``; docs/nastran.md).
 
     Parameters
@@ -222,6 +222,11 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
         Reduced frequencies of the rational fit (default 0 and 24 from 0.001 to 3; the lattice is solved at each)
         and its lags
         (:data:`wingstore.nastran.timedomain.DEFAULT_LAGS`).
+    load : str
+        The boxes' loads whose Q(k) is fitted (:func:`wingstore.nastran.vlm.gaf`). Default ``"ring"``: Roger's
+        fit of the doublet loads on the exported plate (8 boxes a chord) leaves its 89 Hz root weakly unstable
+        (growth 0.1-0.3 1/s at 4-16 m/s, where that root's k = 6-26 lies far above the fit's k <= 3), while PK on
+        the same loads is stable there (docs/nastran.md).
     """
     from .timedomain import DEFAULT_LAGS, rational_gaf
     from .vlm import gaf, ring_lattice
@@ -242,7 +247,7 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
     lat = lat if lat is not None else ring_lattice(ac)
     s = 1.0 / np.sqrt(np.asarray(ac.generalized_mass, float)[sel])
     k_fit = np.concatenate([[0.0], np.geomspace(1e-3, 3.0, 24)]) if k_fit is None else np.asarray(k_fit, float)
-    table = {float(x): gaf(ac, lat, float(x)) for x in k_fit}
+    table = {float(x): gaf(ac, lat, float(x), load=load) for x in k_fit}
     rfa = rational_gaf(lambda kk: (table[float(kk)][sel, sel] * s[:, None]) * s[None, :], k_fit, lat.refc,
                        DEFAULT_LAGS if lags is None else lags)
     return SpringSystem(M=M, K=K, C=C, a=a, stiffness=float(k), rfa=rfa, rhoref=float(ac.rhoref))

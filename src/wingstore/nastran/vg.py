@@ -72,12 +72,13 @@ def vg_crossings(velocity, damping, frequency, *, g_clear: float = 1e-3, f_min: 
     """(velocity, frequency) where damping rises through zero from below ``-g_clear``, interpolated linearly.
 
     ``velocity`` (n_V,), ``damping`` and ``frequency`` (n_V,) of one root; a root whose frequency is not above
-    ``f_min`` [Hz] (a rigid or divergence root) is left out. The clearance keeps round-off about g = 0 (Nastran
+    ``f_min`` [Hz] on both sides of the crossing (a rigid or divergence root, or one that turns real, where g is
+    not defined) is left out. The clearance keeps round-off about g = 0 (Nastran
     prints ±1e-5 for roots that aerodynamics do not touch) from counting.
     """
     v, g, f = (np.asarray(a, dtype=float) for a in (velocity, damping, frequency))
     out = []
-    for i in np.flatnonzero((g[:-1] < -g_clear) & (g[1:] >= 0) & (f[:-1] > f_min)):
+    for i in np.flatnonzero((g[:-1] < -g_clear) & (g[1:] >= 0) & (f[:-1] > f_min) & (f[1:] > f_min)):
         s = -g[i] / (g[i + 1] - g[i])
         out.append((float(v[i] + s * (v[i + 1] - v[i])), float(f[i] + s * (f[i + 1] - f[i]))))
     return out

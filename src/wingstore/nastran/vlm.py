@@ -98,18 +98,40 @@ class RingLattice:
     xi_end: float
     te_box: np.ndarray      #: (n_strips,) trailing box of each strip
     te_lag: np.ndarray      #: (n_strips,) extra convection distance of the shed vorticity [m]
+    strip: np.ndarray       #: (n,) strip of each box
+    x_ring: np.ndarray      #: (n,) streamwise position of each ring's middle [m]
+    x_wake: np.ndarray      #: (n_strips,) streamwise position of each strip's wake start [m]
 
-    def aic(self, k: float) -> np.ndarray:
-        """Normal-velocity influence matrix at reduced frequency k (complex, (n, n))."""
-        w = 2.0 * k / self.refc
-        A = self.A_bound.astype(complex)
+    def _wake(self, w: float) -> np.ndarray:
+        """Normal velocity at the collocation points of each strip's wake per unit strength at its start (n, n_strips)."""
         ph = np.exp(-1j * w * self.xi)
-        lag = np.exp(-1j * w * self.te_lag)[None, :]
         n, m, nw = self.W_wake.shape
         W = self.W_wake.reshape(n * m, nw)  # two real matrix-vector products (a real @ complex product is slow)
-        wake = (W @ ph.real + 1j * (W @ ph.imag)).reshape(n, m)
-        A[:, self.te_box] += (wake + self.W_tail * np.exp(-1j * w * self.xi_end)) * lag
+        return (W @ ph.real + 1j * (W @ ph.imag)).reshape(n, m) + self.W_tail * np.exp(-1j * w * self.xi_end)
+
+    def aic(self, k: float) -> np.ndarray:
+        """Normal-velocity influence matrix at reduced frequency k of the ring strengths (complex, (n, n))."""
+        w = 2.0 * k / self.refc
+        A = self.A_bound.astype(complex)
+        A[:, self.te_box] += self._wake(w) * np.exp(-1j * w * self.te_lag)[None, :]
         return A
+
+    def aic_doublet(self, k: float) -> np.ndarray:
+        """Normal-velocity influence matrix at reduced frequency k of the boxes' oscillating horseshoes (complex,
+        (n, n)): column i is the bound segment of box i with the sheet it sheds, the potential jump
+        exp(-iω(x - x_i)/U) on every ring behind it in its strip and on the strip's wake (module docstring)."""
+        w = 2.0 * k / self.refc
+        xq = self.quarter[:, 0]
+        P = np.where(self._behind, np.exp(-1j * w * (self.x_ring[:, None] - xq[None, :])), 0.0)
+        A = self.A_bound @ P.real + 1j * (self.A_bound @ P.imag)
+        A += self._wake(w)[:, self.strip] * np.exp(-1j * w * (self.x_wake[self.strip] - xq))[None, :]
+        return A
+
+    @property
+    def _behind(self) -> np.ndarray:
+        """(n, n): ring j lies behind box i's bound segment in the same strip (j >= i)."""
+        i = np.arange(len(self.strip))
+        return (self.strip[:, None] == self.strip[None, :]) & (i[:, None] >= i[None, :])
 
 
 def wake_edges(first: float, step: float, length: float, growth: float = 1.15) -> np.ndarray:
@@ -149,6 +171,7 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
     ex = np.array([1.0, 0.0, 0.0])
     rings, colloc, quarter, centre, normal, eys, ly, area, upstream, te_box, wake_q, tail_q, te_lag = (
         [] for _ in range(13))
+    strip, x_ring, x_wake = [], [], []
     start = 0
     for e, ns, nc in zip(ac.panel_id, ac.panel_nspan, ac.panel_nchord):
         sel = np.flatnonzero(ac.box_panel == e)
@@ -174,6 +197,9 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                 d1, d2 = ot - il, ol - it
                 area.append(0.5 * float(np.linalg.norm(np.cross(d1, d2))))
                 upstream.append(start + s * nc + c - 1 if c > 0 else -1)
+                strip.append(len(te_box))
+                x_ring.append(0.25 * float(qi[0] + qo[0] + to[0] + ti[0]))
+            x_wake.append(0.5 * float(ti[0] + to[0]))
             te_box.append(start + s * nc + nc - 1)
             last = cor[s, -1]
             c_last = 0.5 * float(np.linalg.norm(last[1] - last[0]) + np.linalg.norm(last[2] - last[3]))
@@ -210,7 +236,8 @@ def ring_lattice(ac: ImportedAircraft, wake_first: float | None = None, wake_ste
                        quarter=np.array(quarter), centre=np.array(centre), ly=np.array(ly), area=np.array(area),
                        upstream=np.array(upstream), A_bound=A_bound, W_wake=W, W_tail=W_tail,
                        xi=0.5 * (edges[:-1] + edges[1:]), xi_end=float(edges[-1]), te_box=np.array(te_box),
-                       te_lag=np.array(te_lag))
+                       te_lag=np.array(te_lag), strip=np.array(strip), x_ring=np.array(x_ring),
+                       x_wake=np.array(x_wake))
 
 
 def _box_modes(ac: ImportedAircraft, lat: RingLattice):
@@ -223,19 +250,30 @@ def _box_modes(ac: ImportedAircraft, lat: RingLattice):
     return h, slope
 
 
-def gaf(ac: ImportedAircraft, lat: RingLattice, k: float) -> np.ndarray:
-    """Generalised aerodynamic force matrix Q(k) per dynamic pressure (n_modes, n_modes) [m² per modal unit²]."""
+def gaf(ac: ImportedAircraft, lat: RingLattice, k: float, *, load: str = "doublet") -> np.ndarray:
+    """Generalised aerodynamic force matrix Q(k) per dynamic pressure (n_modes, n_modes) [m² per modal unit²].
+
+    ``load="doublet"`` (default): the unknowns are the boxes' oscillating horseshoes, the load of box i is
+    ρU γ_i l_y on its quarter-chord line, as in the doublet-lattice method (module docstring). ``load="ring"``:
+    the unknowns are the ring strengths, with the ring loads ρU(Γ_j − Γ_{j−1}) l_y + ρ iω Δφ A (kept for the
+    comparison in docs/validation.md; it converges more slowly with the chordwise boxes).
+    """
+    if load not in ("doublet", "ring"):
+        raise ValueError(f"load: {load!r} is not 'doublet' or 'ring'")
     h, s = _box_modes(ac, lat)
     w = 2.0 * k / lat.refc
     x = np.array([1.0, 0.0, 0.0])  # the flow direction in the aerodynamic frame
     d_cp = (lat.colloc - lat.centre) @ x
     d_qc = (lat.quarter - lat.centre) @ x
     rhs = 1j * w * (h + d_cp[:, None] * s) + s        # ḣ/U + ∂h/∂x at the collocation points
+    h_qc = h + d_qc[:, None] * s
+    if load == "doublet":
+        g = np.linalg.solve(lat.aic_doublet(k), rhs)  # γ/U [m]
+        return h_qc.T @ (2.0 * g * lat.ly[:, None])
     g = np.linalg.solve(lat.aic(k), rhs)              # Γ/U [m]
     up = np.where(lat.upstream >= 0, lat.upstream, 0)
     g_up = np.where((lat.upstream >= 0)[:, None], g[up], 0.0)
     f_kj = 2.0 * (g - g_up) * lat.ly[:, None]         # force / q at the quarter chord
     # the potential jump over the box: the previous ring's strength on its first quarter, its own on the rest
     f_un = 2.0 * 1j * w * (0.75 * g + 0.25 * g_up) * lat.area[:, None]  # force / q at the centre
-    h_qc = h + d_qc[:, None] * s
     return h_qc.T @ f_kj + h.T @ f_un
