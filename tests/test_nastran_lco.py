@@ -165,3 +165,30 @@ def test_cli_freeplay_lco_refuses_an_unnamed_spring_in_one_line(case, tmp_path, 
             main(["freeplay-lco", str(nc), "--gap", "1e-4", "--speed", "17"] + extra)
         err = capsys.readouterr().err.strip()
         assert e.value.code == 2 and err.count("\n") == 0 and msg in err, err
+
+
+def test_lco_branches_over_speed_scale_with_the_gap_and_end_at_the_engaged_flutter_speed(case):
+    """The describing-function branches (SpringSystem.branches) at 10-18.5 m/s: none at 10 m/s (below the onset),
+    an unstable and a stable branch from 12 to 18 m/s, none at 18.5 m/s (above the engaged and the free flutter
+    speeds, 18.02 and 18.31 m/s). The system is piecewise linear, so with twice the gap every LCO sits at the same
+    stiffness ratio with twice the amplitude (to the root finder's tolerance). The stable branch's k_eq/k rises
+    with the speed toward 1 (the spring engaged all the cycle) as the speed nears the engaged flutter speed:
+    0.498, 0.544, 0.594, 0.637, 0.959 at 12, 14, 16, 17, 18 m/s (measured); and at 17 m/s its amplitude is the
+    3.46 δ the time march settles near (test above)."""
+    native, ac, lat, sys = case
+    speeds = [10.0, 12.0, 14.0, 16.0, 17.0, 18.0, 18.5]
+    rows = sys.branches(speeds, GAP)
+    twice = sys.branches(speeds, 2 * GAP)
+    assert [(r["speed_m_s"], r["branch"], r["stable"]) for r in rows] == \
+        [(r["speed_m_s"], r["branch"], r["stable"]) for r in twice]
+    for a, b in zip(rows, twice):
+        assert a["stiffness_ratio"] == b["stiffness_ratio"] and b["amplitude_m"] == pytest.approx(2 * a["amplitude_m"],
+                                                                                                  rel=1e-7)
+    assert {r["speed_m_s"] for r in rows} == {12.0, 14.0, 16.0, 17.0, 18.0}
+    stable = [r for r in rows if r["stable"]]
+    assert len({r["branch"] for r in stable}) == 1 and len({r["branch"] for r in rows}) == 2
+    ratio = [r["stiffness_ratio"] for r in stable]
+    assert np.all(np.diff(ratio) > 0) and ratio[-1] > 0.95
+    at17 = next(r for r in stable if r["speed_m_s"] == 17.0)
+    assert at17["amplitude_m"] / GAP == pytest.approx(3.457, rel=2e-3)
+    assert sys.flutter_speed(np.linspace(8.0, 40.0, 33)) == pytest.approx(18.02, abs=0.01)

@@ -237,6 +237,11 @@ class WingStore:
         ``modes``, ``flutter`` and ``simulate`` (with the linear plate) do; nothing to check without one."""
         if self.structure_source is None:
             return
+        from .nastran.source import aircraft_refusal
+
+        why = aircraft_refusal(self.structure_source, study, float(self.config.planform.root_chord))
+        if why is not None:
+            raise ConfigError(why)
         if study == "simulate" and self.integrator.plate_nonlinearity:
             raise ConfigError("structure.source: simulate on a modal file needs [integrator] plate_nonlinearity = "
                               "false (the plate's nonlinear force needs the plate's own modes)")

@@ -140,6 +140,12 @@ def describing_lco(M, K, C, rfa, a: np.ndarray, law, gap: float, speed: float, d
     return r, float(amp)
 
 
+#: The lowest stiffness ratio k_eq/k :meth:`SpringSystem.lcos` scans: with the spring exactly free a mode of zero
+#: stiffness (the store's pitch) has a pair of real roots of round-off size (±1e-6 to 2e-6 1/s on the exported
+#: plate), whose growth has no sign; an LCO below it would lie within 0.2 % of the gap.
+R_MIN = 1e-3
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
 class SpringSystem:
     """An imported aircraft with a named spring, in its (mass-normalised) modal coordinates: mass ``M``, stiffness
@@ -181,10 +187,10 @@ class SpringSystem:
                                                    density or self.rhoref).S).real.max())
 
     def lcos(self, speed: float, gap: float, density: float | None = None, n: int = 21) -> list[dict]:
-        """Every describing-function LCO at ``speed``: the growth scanned at n stiffness ratios in [0, 1], each sign
+        """Every describing-function LCO at ``speed``: the growth scanned at n stiffness ratios in [R_MIN, 1], each sign
         change refined (:func:`describing_lco`); stable where the growth falls through zero as the ratio (and with
         it the amplitude) rises. Returns ``[{"stiffness_ratio", "amplitude_m", "stable"}, ...]`` by amplitude."""
-        r = np.linspace(0.0, 1.0, n)
+        r = np.linspace(R_MIN, 1.0, n)
         g = np.array([self.growth(speed, x, density) for x in r])
         out = []
         for i in np.flatnonzero(np.sign(g[:-1]) != np.sign(g[1:])):
@@ -192,6 +198,31 @@ class SpringSystem:
             if res is not None:
                 out.append({"stiffness_ratio": res[0], "amplitude_m": res[1], "stable": bool(g[i] > 0 > g[i + 1])})
         return out
+
+    def branches(self, speeds, gap: float, density: float | None = None, n: int = 21) -> list[dict]:
+        """The describing-function LCO branches over ``speeds`` [m/s]: every LCO of :meth:`lcos` at each speed,
+        ``[{"speed_m_s", "stiffness_ratio", "amplitude_m", "stable", "branch"}, ...]`` by speed, then amplitude.
+
+        ``branch`` joins the LCOs of consecutive speeds: an LCO continues the branch of the previous speed's LCO of
+        the same stability nearest in stiffness ratio (each taken once); otherwise it starts a new branch. The
+        time-domain analogue of ``wingstore branches`` for a spring of an imported aircraft (the harmonic balance
+        with Floquet stability of the built-in wing needs its discrete-time lattice).
+        """
+        rows, last, n_branch = [], [], 0
+        for v in np.asarray(speeds, dtype=float):
+            here = [dict(c, speed_m_s=float(v)) for c in self.lcos(float(v), gap, density, n)]
+            free = list(last)
+            for c in here:
+                same = [p for p in free if p["stable"] == c["stable"]]
+                if same:
+                    p = min(same, key=lambda p: abs(p["stiffness_ratio"] - c["stiffness_ratio"]))
+                    c["branch"] = p["branch"]
+                    free.remove(p)
+                else:
+                    c["branch"], n_branch = n_branch, n_branch + 1
+            rows += here
+            last = here
+        return rows
 
     def simulate(self, speed: float, gap: float, eta0, duration: float, density: float | None = None, **kw):
         """Time march with the freeplay correction (:func:`wingstore.nastran.timedomain.march`)."""
@@ -247,7 +278,10 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
     lat = lat if lat is not None else ring_lattice(ac)
     s = 1.0 / np.sqrt(np.asarray(ac.generalized_mass, float)[sel])
     k_fit = np.concatenate([[0.0], np.geomspace(1e-3, 3.0, 24)]) if k_fit is None else np.asarray(k_fit, float)
-    table = {float(x): gaf(ac, lat, float(x), load=load) for x in k_fit}
+    from ..threads import one_blas_thread
+
+    with one_blas_thread():
+        table = {float(x): gaf(ac, lat, float(x), load=load) for x in k_fit}
     rfa = rational_gaf(lambda kk: (table[float(kk)][sel, sel] * s[:, None]) * s[None, :], k_fit, lat.refc,
                        DEFAULT_LAGS if lags is None else lags)
     return SpringSystem(M=M, K=K, C=C, a=a, stiffness=float(k), rfa=rfa, rhoref=float(ac.rhoref))

@@ -62,7 +62,10 @@ def gaf_table(ac: ImportedAircraft, lat: RingLattice, k_grid=None, *, load: str 
     if k_grid is None:
         k_grid = np.concatenate([[0.0], np.geomspace(2e-3, 20.0, 40)])
     k_grid = np.asarray(k_grid, dtype=float)
-    Qs = np.array([gaf(ac, lat, float(k), load=load) for k in k_grid])
+    from ..threads import one_blas_thread
+
+    with one_blas_thread():  # small matrices: threads only contend (41 k: 1.1 s, with two threads 3.5-12 s, loaded)
+        Qs = np.array([gaf(ac, lat, float(k), load=load) for k in k_grid])
     re, im = CubicSpline(k_grid, Qs.real, axis=0), CubicSpline(k_grid, Qs.imag, axis=0)
     kmax = float(k_grid[-1])
 

@@ -25,7 +25,8 @@ from ..config import ConfigError
 from .modal import ImportedAircraft, read_modal
 from .splines import plate_spline
 
-__all__ = ["ModalPlate", "modal_plate", "model_on_source", "case_structure_source", "PLANE_TOL"]
+__all__ = ["ModalPlate", "modal_plate", "model_on_source", "case_structure_source", "aircraft_refusal",
+           "PLANE_TOL"]
 
 #: the file's points may lie this far (relative to the root chord) off the plate's plane z = 0
 PLANE_TOL = 1e-6
@@ -105,6 +106,27 @@ def _wing_on(plate: ModalPlate, config):
     from ..model import build_wing, wing_with_modes
 
     return wing_with_modes(build_wing(config), plate)
+
+
+def aircraft_refusal(source, study: str, root_chord: float) -> str | None:
+    """The one-line reason ``study`` cannot run on the modal file ``source`` where it is an aircraft with lifting
+    surfaces of its own (its points not in the plate's plane, as the BAH wing with its tail 0.5 m below), or None.
+
+    Every study of a case runs on the built-in plate — the case's planform, its vortex lattice of one streamwise
+    box length in the plane z = 0 and its discrete-time ROM, the engine — with the file's modes in place of the
+    plate's; an aircraft's own panels fit none of it. Its flutter (PK on its panels) and its freeplay (in a spring
+    of its own: describing-function LCOs over speed, time marches) run from the file itself (docs/nastran.md).
+    """
+    ac = read_modal(source)
+    z = ac.point_xyz[:, 2]
+    if np.abs(z).max() <= PLANE_TOL * root_chord:
+        return None
+    panels = ", ".join(str(int(e)) for e in ac.panel_id)
+    return (f"structure.source: {source}: {study} runs on the built-in plate (the case's planform, lattice and ROM "
+            f"with the file's modes), and this is an aircraft with its own lifting surfaces (CAERO1 {panels}; its "
+            f"points not in the plate's plane z = 0: up to {np.abs(z).max():.3g} m off): run its PK flutter with `wingstore import-nastran "
+            f"DECK --modes F06 --flutter SID` and its freeplay with `wingstore freeplay-lco {Path(source).name} "
+            f"--spring EID` (a CELAS of the deck, or --grids G1 C1 G2 C2 --stiffness K)")
 
 
 def model_on_source(source, config):

@@ -122,16 +122,14 @@ class RingLattice:
         exp(-iω(x - x_i)/U) on every ring behind it in its strip and on the strip's wake (module docstring)."""
         w = 2.0 * k / self.refc
         xq = self.quarter[:, 0]
-        P = np.where(self._behind, np.exp(-1j * w * (self.x_ring[:, None] - xq[None, :])), 0.0)
-        A = self.A_bound @ P.real + 1j * (self.A_bound @ P.imag)
+        # column i: Σ_{j >= i in i's strip} A_bound[:, j] exp(-iω(x_j - x_i)/U); a strip's boxes are consecutive,
+        # so a running sum from the last box back, less the sum beyond the strip's trailing box
+        B = self.A_bound * np.exp(-1j * w * self.x_ring)[None, :]
+        C = np.zeros((B.shape[0], B.shape[1] + 1), complex)
+        C[:, :-1] = np.cumsum(B[:, ::-1], axis=1)[:, ::-1]
+        A = (C[:, :-1] - C[:, self.te_box[self.strip] + 1]) * np.exp(1j * w * xq)[None, :]
         A += self._wake(w)[:, self.strip] * np.exp(-1j * w * (self.x_wake[self.strip] - xq))[None, :]
         return A
-
-    @property
-    def _behind(self) -> np.ndarray:
-        """(n, n): ring j lies behind box i's bound segment in the same strip (j >= i)."""
-        i = np.arange(len(self.strip))
-        return (self.strip[:, None] == self.strip[None, :]) & (i[:, None] >= i[None, :])
 
 
 def wake_edges(first: float, step: float, length: float, growth: float = 1.15) -> np.ndarray:
