@@ -142,7 +142,7 @@ def test_cli_freeplay_lco_on_the_modal_file(case, tmp_path, capsys):
     native, ac, lat, sys = case
     nc = write_modal(ac, tmp_path / "coupled.nc")
     main(["freeplay-lco", str(nc), "--spring", str(STORE_SPRING), "--gap", "1e-4", "--speed", "17",
-          "--duration", "2", "--json"])
+          "--duration", "2", "--branches", "16", "18", "3", "--json"])
     import json
 
     out = json.loads(capsys.readouterr().out)
@@ -152,6 +152,10 @@ def test_cli_freeplay_lco_on_the_modal_file(case, tmp_path, capsys):
     assert hi["amplitude_over_gap"] == pytest.approx(3.457, rel=0.01)
     assert out["flutter_speed_engaged_m_s"] == pytest.approx(18.02, rel=0.01)
     assert out["march"]["status"] == "ok" and abs(out["march"]["amplitude_over_gap"] / 3.457 - 1) < 0.1
+    # --branches 16 18 3: the stable and unstable branch at 16, 17, 18 m/s, as SpringSystem.branches (test below)
+    assert [(b["speed_m_s"], b["stable"]) for b in out["branches"]] == [(v, s) for v in (16.0, 17.0, 18.0)
+                                                                        for s in (False, True)]
+    assert out["branches"][3]["amplitude_over_gap"] == pytest.approx(3.457, rel=0.01)
 
 
 def test_cli_freeplay_lco_refuses_an_unnamed_spring_in_one_line(case, tmp_path, capsys):

@@ -526,9 +526,11 @@ def import_nastran_cmd(deck, modes_file, out_file, subcase, flutter_sid, summary
 @click.option("--duration", type=FINITE, default=0.0, show_default=True,
               help="Also march this long [s] from the spring deflected by --x0 gaps (0: no march).")
 @click.option("--x0", type=FINITE, default=5.0, show_default=True, help="Initial spring deflection / gap.")
+@click.option("--branches", type=(FINITE, FINITE, int), default=None,
+              help="Also the describing-function LCO branches at N speeds from LO to HI [m/s].")
 @json_option
 def freeplay_lco(modal_file, spring_id, grids, stiffness, gap, speed, density, n_modes, fictitious_mass, duration,
-                 x0, as_json):
+                 x0, branches, as_json):
     """Freeplay LCO in a named spring of an imported aircraft (a modal file of import-nastran; docs/nastran.md):
     flutter speeds with the spring engaged and free, the describing-function LCOs, and a time march."""
     from .nastran.freeplay import freeplay_lco_summary
@@ -536,7 +538,7 @@ def freeplay_lco(modal_file, spring_id, grids, stiffness, gap, speed, density, n
 
     out = freeplay_lco_summary(read_modal(modal_file), spring=spring_id, grids=grids, stiffness=stiffness, gap=gap,
                                speed=speed, density=density, n_modes=n_modes, fictitious_mass=fictitious_mass,
-                               duration=duration, x0=x0)
+                               duration=duration, x0=x0, branches=branches)
     _emit(out, as_json)
 
 

@@ -289,11 +289,12 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
 
 def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiffness=None, gap: float, speed: float,
                          density: float | None = None, n_modes=None, fictitious_mass: float = 0.0,
-                         duration: float = 0.0, x0: float = 5.0) -> dict:
+                         duration: float = 0.0, x0: float = 5.0, branches=None) -> dict:
     """What ``wingstore freeplay-lco`` reports (docs/nastran.md): the flutter speeds with the spring engaged and
-    free (scanned from 0.2 to 2 times ``speed``), every describing-function LCO at ``speed`` and, for
-    ``duration`` > 0 [s], the amplitude of a march from the spring deflected ``x0`` gaps along its participation
-    (the minimum-norm modal displacement that gives it)."""
+    free (scanned from 0.2 to 2 times ``speed``), every describing-function LCO at ``speed``, for
+    ``duration`` > 0 [s] the amplitude of a march from the spring deflected ``x0`` gaps along its participation
+    (the minimum-norm modal displacement that gives it) and, for ``branches = (lo, hi, n)``, the LCO branches
+    (:meth:`SpringSystem.branches`) at n speeds from lo to hi [m/s]."""
     import time
 
     if not gap > 0:
@@ -304,6 +305,10 @@ def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiff
         raise ConfigError("density: must be positive")
     if duration < 0:
         raise ConfigError("duration: must not be negative")
+    if branches is not None:
+        lo, hi, n_speeds = branches
+        if not (0 < lo < hi) or int(n_speeds) < 2:
+            raise ConfigError(f"branches: expected 0 < LO < HI and N >= 2 (got {lo:g} {hi:g} {n_speeds})")
     t0 = time.perf_counter()
     sysm = spring_system(ac, spring, grids=grids, stiffness=stiffness, n_modes=n_modes,
                          fictitious_mass=fictitious_mass)
@@ -322,5 +327,8 @@ def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiff
         eta0 = sysm.a * (x0 * gap / float(sysm.a @ sysm.a))
         run = sysm.simulate(speed, gap, eta0, duration, density)
         out["march"] = {"status": run.status, "duration_s": duration, "amplitude_over_gap": run.amplitude(0.2) / gap}
+    if branches is not None:
+        rows = sysm.branches(np.linspace(branches[0], branches[1], int(branches[2])), gap, density)
+        out["branches"] = [dict(r, amplitude_over_gap=r["amplitude_m"] / gap) for r in rows]
     out["seconds"] = time.perf_counter() - t0
     return out
