@@ -1,16 +1,14 @@
 """PK root tracking by shape (the modal assurance criterion) where frequencies cross, and on the BAH model against
-Nastran's FLUTTER SUMMARY; the boxes' doublet loads against Theodorsen and Nastran's SOL 145 flutter point."""
+Nastran's FLUTTER SUMMARY; the boxes' doublet loads written out, and against Nastran's SOL 145 flutter point."""
 
-import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.special import hankel2
 
 from wingstore.nastran.f06 import read_f06
 from wingstore.nastran.modal import import_nastran
-from wingstore.nastran.pk import flutter_crossings, gaf_table, mac, pk_matrices
+from wingstore.nastran.pk import flutter_crossings, mac, pk_matrices
 from wingstore.nastran.vlm import gaf, ring_lattice
 
 BAH = Path(__file__).parent / "data" / "nastran_bah"
@@ -53,15 +51,44 @@ def test_mac_is_one_for_parallel_vectors_and_zero_for_orthogonal():
 
 
 @pytest.fixture(scope="module")
-def bah_sweep():
+def bah():
+    ac = import_nastran(BAH / "modes_f06" / "BAH_Plane.bdf", BAH / "modes_f06" / "BAH_Plane.f06")
+    return ac, ring_lattice(ac)
+
+
+@pytest.fixture(scope="module")
+def bah_sweep(bah):
     """The deck's own PK sweep (bah_plane.f06, subcase 2: 30 velocities 30-450 m/s, ρ = 1.225 kg/m³) on the deck's
     228 boxes, all ten modes; Q(k) tabulated from 0 to 15 (the 32 Hz root at 30 m/s has k = 13.4)."""
     from wingstore.nastran.pk import pk_sweep
 
-    ac = import_nastran(BAH / "modes_f06" / "BAH_Plane.bdf", BAH / "modes_f06" / "BAH_Plane.f06")
+    ac, lat = bah
     pts = read_f06(BAH / "bah_plane.f06").flutter_points(subcase=2)
     k_grid = np.concatenate([[0.0], np.geomspace(2e-3, 15.0, 24)])
-    return pk_sweep(ac, ring_lattice(ac), pts[0].velocity, 1.225, k_grid=k_grid), pts
+    return pk_sweep(ac, lat, pts[0].velocity, 1.225, k_grid=k_grid), pts
+
+
+def test_doublet_influence_is_the_sum_of_each_horseshoes_sheet(bah):
+    """Column i of the doublet influence matrix, written out: the rings behind box i's bound segment in its strip
+    with the potential jump exp(-iω(x_j - x_i)/U), then the strip's wake from its start; at k = 0 the doublet and
+    the ring loads give the same Q (the rings telescope into horseshoes either way)."""
+    ac, lat = bah
+    k = 0.3
+    w = 2 * k / lat.refc
+    xq = lat.quarter[:, 0]
+    n = len(xq)
+    A = np.zeros((n, n), complex)
+    wake = lat.W_wake @ np.exp(-1j * w * lat.xi) + lat.W_tail * np.exp(-1j * w * lat.xi_end)
+    for i in range(n):
+        for j in range(i, n):
+            if lat.strip[j] != lat.strip[i]:
+                break
+            A[:, i] += lat.A_bound[:, j] * np.exp(-1j * w * (lat.x_ring[j] - xq[i]))
+        s = lat.strip[i]
+        A[:, i] += wake[:, s] * np.exp(-1j * w * (lat.x_wake[s] - xq[i]))
+    assert np.abs(lat.aic_doublet(k) - A).max() < 1e-12 * np.abs(A).max()
+    q0 = gaf(ac, lat, 0.0)
+    assert np.abs(gaf(ac, lat, 0.0, load="ring") - q0).max() < 1e-12 * np.abs(q0).max()
 
 
 def test_bah_flutter_within_5_percent_of_nastran_on_the_decks_boxes(bah_sweep):

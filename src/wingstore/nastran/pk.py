@@ -94,7 +94,7 @@ def pk_sweep(ac: ImportedAircraft, lat: RingLattice, velocities, density: float,
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Modal assurance criterion |aᴴb|² / (aᴴa · bᴴb) of vector ``a`` (n,) against the columns of ``b`` (n, m)."""
+    """Modal assurance criterion |aᴴb|² / (aᴴa · bᴴb) of vector ``a`` (n,) against each column of ``b`` (n, m)."""
     a = np.asarray(a, dtype=complex)
     b = np.asarray(b, dtype=complex)
     num = np.abs(a.conj() @ b) ** 2

@@ -124,9 +124,9 @@ def aircraft_refusal(source, study: str, root_chord: float) -> str | None:
     panels = ", ".join(str(int(e)) for e in ac.panel_id)
     return (f"structure.source: {source}: {study} runs on the built-in plate (the case's planform, lattice and ROM "
             f"with the file's modes), and this is an aircraft with its own lifting surfaces (CAERO1 {panels}; its "
-            f"points not in the plate's plane z = 0: up to {np.abs(z).max():.3g} m off): run its PK flutter with `wingstore import-nastran "
-            f"DECK --modes F06 --flutter SID` and its freeplay with `wingstore freeplay-lco {Path(source).name} "
-            f"--spring EID` (a CELAS of the deck, or --grids G1 C1 G2 C2 --stiffness K)")
+            f"points not in the plate's plane z = 0: up to {np.abs(z).max():.3g} m off): run its PK flutter with "
+            f"`wingstore import-nastran DECK --modes F06 --flutter SID` and its freeplay with `wingstore freeplay-lco "
+            f"{Path(source).name} --spring EID` (a CELAS of the deck, or --grids G1 C1 G2 C2 --stiffness K)")
 
 
 def model_on_source(source, config):

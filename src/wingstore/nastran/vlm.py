@@ -103,7 +103,8 @@ class RingLattice:
     x_wake: np.ndarray      #: (n_strips,) streamwise position of each strip's wake start [m]
 
     def _wake(self, w: float) -> np.ndarray:
-        """Normal velocity at the collocation points of each strip's wake per unit strength at its start (n, n_strips)."""
+        """Normal velocity at the collocation points of each strip's wake, per unit strength at its start
+        (n, n_strips)."""
         ph = np.exp(-1j * w * self.xi)
         n, m, nw = self.W_wake.shape
         W = self.W_wake.reshape(n * m, nw)  # two real matrix-vector products (a real @ complex product is slow)
