@@ -20,9 +20,17 @@ aerodynamic frame (x along the flow), each panel's wake in its own plane. SYMXZ 
 image about y = 0 with the circulation that gives the same lift (SYMXZ = -1: opposite lift).
 
 Boundary condition: the induced normal velocity at a collocation point is ḣ + U ∂h/∂x, with h the
-box's normal displacement and ∂h/∂x = -θ_y (its rotation about the panel's y axis). Pressure on box
-j of a strip: Δp A = ρ U (Γ_j - Γ_{j-1}) l_y + ρ iω Γ_j A (Kutta-Joukowski on the ring's leading
-segment of spanwise length l_y, applied at the quarter chord; the unsteady term at the box centre).
+box's normal displacement and ∂h/∂x = -θ_y (its rotation about the panel's y axis).
+
+Loads, two ways (:func:`gaf`). The doublet loads (default), as the doublet-lattice method: the unknown of
+box i is an oscillating horseshoe, its bound segment on the quarter-chord line (strength γ_i) with the
+sheet it sheds, whose potential jump γ_i exp(-iω(x - x_i)/U) lies on each ring behind it in its strip
+(taken at the ring's middle) and on the strip's wake (:meth:`RingLattice.aic_doublet`); Δp = ρ(U∂/∂x +
+iω)Δφ vanishes on that sheet, so the load of box i is ρ U γ_i l_y on its quarter-chord line (l_y the
+segment's spanwise length). The ring loads: the ring strengths Γ_j are the unknowns (:meth:`RingLattice.aic`)
+and Δp A = ρ U (Γ_j - Γ_{j-1}) l_y + ρ iω Δφ A (Kutta-Joukowski on the ring's leading segment, applied at
+the quarter chord; the unsteady term at the box centre, Δφ the jump averaged over the box). The two are
+one matrix at k = 0; the ring loads converge more slowly with the chordwise boxes (docs/validation.md).
 Generalised force matrix, per dynamic pressure q = ½ρU²: Q_ij(k) = Σ_boxes h_i F_j / q, with the
 reduced frequency k = ω REFC / (2U). Incompressible: the Mach number does not enter.
 """
