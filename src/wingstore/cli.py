@@ -306,6 +306,7 @@ def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, lyapunov,
               help="Initial conditions per axis (grid x grid runs).")
 @click.option("--beta0-range", type=(FINITE, FINITE), default=(-2.0, 2.0), show_default=True,
               help="Initial store pitch range [deg].")
+@click.option("--beta0-store", default=None, help="Several stores: the store (name) whose initial pitch is the axis.")
 @click.option("--tip0-range", type=(FINITE, FINITE), default=(-5.0, 5.0), show_default=True,
               help="Initial tip displacement range w(0)/h (first plate mode).")
 @click.option("--duration", type=FINITE, default=None,
@@ -315,7 +316,8 @@ def simulate(store_span, gap, speed_ratio, speed, ic, beta0, duration, lyapunov,
 @case_option
 @json_option
 @quiet_option
-def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save, model, case_file, as_json, quiet):
+def basins(store_span, gap, speed, grid, beta0_range, beta0_store, tip0_range, duration, save, model, case_file,
+           as_json, quiet):
     """Basins of attraction: which initial condition (beta(0) x w_tip(0)) leads to which attractor."""
     from .io.files import check_writable
 
@@ -325,7 +327,7 @@ def basins(store_span, gap, speed, grid, beta0_range, tip0_range, duration, save
                                                   "gap_ratio": gap, "speed": speed, "duration": duration})
     with _progress(quiet, "basins") as bar:
         res = _system(inputs).basins(speed=inputs.speed, gap_ratio=inputs.gap_ratio, grid=grid, beta0_deg=beta0_range,
-                                     tip0_over_h=tip0_range, integrator=inputs.integrator,
+                                     tip0_over_h=tip0_range, integrator=inputs.integrator, beta0_store=beta0_store,
                                      progress=lambda f: bar.update(int(100 * f) - bar.n))
     out = res.to_dict()
     if save:

@@ -448,7 +448,8 @@ class WingStore:
         return Branches(system=system, dataset=ds, harmonics=harmonics)
 
     def basins(self, *, speed: float, gap_ratio=None, grid: int = 32, beta0_deg=(-2.0, 2.0),
-               tip0_over_h=(-5.0, 5.0), duration: float | None = None, integrator=None, progress=None):
+               tip0_over_h=(-5.0, 5.0), duration: float | None = None, integrator=None, progress=None,
+               beta0_store: str | None = None):
         """Basins of attraction over initial store pitch x initial tip displacement at one speed.
 
         Parameters
@@ -467,6 +468,9 @@ class WingStore:
             Settings of the march (default the basin map's own: every second step kept).
         progress : callable, optional
             Called with the completed fraction.
+        beta0_store : str, optional
+            Several stores: the store whose initial pitch is the β(0) axis (its name or ``beta_<name>``;
+            default the first).
 
         Returns
         -------
@@ -483,7 +487,8 @@ class WingStore:
         ds = basin_map(system.config, store_span=self.store_span, speed=speed, gap_ratio=system.gap_ratio,
                        beta0_deg=beta0_deg, tip0_over_h=tip0_over_h, grid=grid,
                        duration=self.sweep_settings.duration if duration is None else duration,
-                       transient=self.sweep_settings.transient, integrator=integrator, progress=progress)
+                       transient=self.sweep_settings.transient, integrator=integrator, progress=progress,
+                       beta0_store=beta0_store)
         return Basins(system=system, dataset=ds)
 
     def sweep(self, out_dir, *, workers: int = 0, scheduler: str | None = None, replace: bool = False,

@@ -21,6 +21,11 @@ matched into attractors:
 Within a kind, runs are the same attractor when their wing-tip rms agree within 10 %, their
 dominant frequencies within 2 % and their rest points (the sign of β's mean) are the same; each
 attractor gets a label naming its kind, rest side, amplitude and frequency.
+
+Several stores: the β(0) axis is the pitch of the store ``beta0_store`` names (its name, or its output name
+``beta_<name>``; default the first), every other store starting at β = 0; the kinds are judged on that store's
+pitch against its own gap δ_s/e2_s, and runs are one attractor only when every store rests on the same side
+(the signs of all the stores' mean pitches).
 """
 
 from __future__ import annotations
@@ -83,8 +88,12 @@ def _match(kinds, w, f, side):
 
 def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, speed: float = 26.0,
               gap_ratio: float = 0.5, beta0_deg=(-2.0, 2.0), tip0_over_h=(-5.0, 5.0), grid: int = 32,
-              duration: float = 10.0, integrator: Integrator | None = None, progress=None, transient: float = 0.5):
+              duration: float = 10.0, integrator: Integrator | None = None, progress=None, transient: float = 0.5,
+              beta0_store: str | None = None):
     """Attractor of every initial condition of a ``grid`` x ``grid`` set over ``beta0_deg`` x ``tip0_over_h``.
+
+    ``beta0_store`` names the store whose initial pitch is the β(0) axis (several stores: its name or
+    ``beta_<name>``; default the first store).
 
     Returns an xarray Dataset: ``attractor`` (beta0, tip0) indices into the ``attractor`` table (``label``,
     ``kind``, ``count``, ``w_tip_rms_over_h``, ``beta_mean_deg``, ``frequency_hz``) and each run's metrics.
@@ -106,20 +115,38 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
         raise ConfigError(f"progress: expected a callable or None, got {type(progress).__name__}")
     config.with_store_span(store_span)  # the store must fit on the wing (ModelConfig's check)
     Case(store_span=store_span, speed=speed, gap_ratio=gap_ratio)  # the speed and gap limits of every run
+    axis = _axis_store(config.with_store_span(store_span), beta0_store)
     b0 = np.linspace(*beta0_deg, grid)
     w0 = np.linspace(*tip0_over_h, grid)
-    cases = [Case(store_span=store_span, speed=speed, gap_ratio=gap_ratio,
-                  ic=InitialCondition(beta_deg=float(b), tip_over_h=float(w), name="grid")) for b in b0 for w in w0]
+    n_st = len(config.stores)
+
+    def ic(b, w):
+        if n_st <= 1:
+            return InitialCondition(beta_deg=float(b), tip_over_h=float(w), name="grid")
+        betas = [0.0] * n_st
+        betas[axis] = float(b)
+        return InitialCondition(store_betas_deg=tuple(betas), tip_over_h=float(w), name="grid")
+
+    cases = [Case(store_span=store_span, speed=speed, gap_ratio=gap_ratio, ic=ic(b, w)) for b in b0 for w in w0]
     t0 = time.perf_counter()
     hist = simulate(cases, config=config, integrator=integrator, duration=duration, progress=progress)
     seconds = time.perf_counter() - t0
     met = lco_metrics(hist, transient=transient)
-    gap_angle = math.degrees(gap_ratio * config.plate.thickness / (config.store.e2 if config.store else 1.0))
-    b_std = np.sqrt(np.maximum(np.nan_to_num(met.beta_rms_deg) ** 2 - np.nan_to_num(met.beta_mean_deg) ** 2, 0.0))
+    stores = config.with_store_span(store_span).stores
+    st = stores[axis] if stores else None
+    gap_angle = math.degrees(st.gap(gap_ratio, config.plate.thickness) / st.e2 if st is not None else
+                             gap_ratio * config.plate.thickness)
+    names = config.store_names if len(stores) > 1 else ()
+    b_mean = met.named[f"beta_mean_{names[axis]}_deg"] if names else met.beta_mean_deg
+    b_rms = met.named[f"beta_rms_{names[axis]}_deg"] if names else met.beta_rms_deg
+    b_std = np.sqrt(np.maximum(np.nan_to_num(b_rms) ** 2 - np.nan_to_num(b_mean) ** 2, 0.0))
     kinds = [_kind(c, w, m, s, gap_angle) for c, w, m, s in
-             zip(met.classification, np.nan_to_num(met.w_tip_rms_over_h), np.nan_to_num(met.beta_mean_deg), b_std)]
+             zip(met.classification, np.nan_to_num(met.w_tip_rms_over_h), np.nan_to_num(b_mean), b_std)]
+    # the rest side: the sign of the axis store's mean pitch (with several stores, of every store's)
+    means = [np.nan_to_num(met.named[f"beta_mean_{n}_deg"]) for n in names] or [np.nan_to_num(b_mean)]
     side = [0 if k in ("freeplay LCO about two rest points", "diverged", "unclassified", "quasi-periodic/chaotic")
-            else int(np.sign(m)) for k, m in zip(kinds, np.nan_to_num(met.beta_mean_deg))]
+            else (int(np.sign(ms[0])) if len(ms) == 1 else tuple(int(np.sign(v)) for v in ms))
+            for k, ms in zip(kinds, zip(*means))]
     idx, reps = _match(kinds, np.nan_to_num(met.w_tip_rms_over_h), np.nan_to_num(met.frequency_hz), side)
     n = len(reps)
     counts = np.bincount(idx, minlength=n)
@@ -130,9 +157,10 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
     labels, wr, bm, fr = [], [], [], []
     for a, (k, _, _, sd) in enumerate(reps):
         wr.append(mean(met.w_tip_rms_over_h, a))
-        bm.append(mean(met.beta_mean_deg, a))
+        bm.append(mean(b_mean, a))
         fr.append(mean(met.frequency_hz, a))
-        where = {1: " (+ rest point)", -1: " (- rest point)"}.get(sd, "")
+        where = {1: " (+ rest point)", -1: " (- rest point)"}.get(sd, "") if not isinstance(sd, tuple) else (
+            " (rest sides " + "".join("+" if v > 0 else "-" if v < 0 else "0" for v in sd) + ")")
         detail = "" if k in ("diverged", "quasi-periodic/chaotic") else f", {wr[-1]:.3g} h, {fr[-1]:.3g} Hz"
         if k == "unclassified":
             labels.append(f"unclassified: records too short to classify (fewer than {MIN_PERIODS:g} periods of "
@@ -152,16 +180,32 @@ def basin_map(config: ModelConfig | None = None, *, store_span: float = 0.68, sp
         "attractor_frequency_hz": (np.array(fr), "Hz", "mean dominant frequency of its runs"),
         "basin": (dims, idx.reshape(shape), "1", "attractor reached from each initial condition"),
         "w_tip_rms_over_h": (dims, met.w_tip_rms_over_h.reshape(shape), "1", "LCO rms of w_tip/h"),
-        "beta_mean_deg": (dims, met.beta_mean_deg.reshape(shape), "degree", "mean store pitch"),
-        "beta_rms_deg": (dims, met.beta_rms_deg.reshape(shape), "degree", "rms store pitch"),
+        "beta_mean_deg": (dims, np.asarray(b_mean).reshape(shape), "degree", "mean pitch of the axis store"),
+        "beta_rms_deg": (dims, np.asarray(b_rms).reshape(shape), "degree", "rms pitch of the axis store"),
         "frequency_hz": (dims, met.frequency_hz.reshape(shape), "Hz", "dominant frequency of w_tip"),
         "classification": (dims, np.array(met.classification, dtype=object).reshape(shape), "1", "class of each run"),
     }, coords={"attractor": (np.arange(n), "1", "attractor index"),
                "beta0": (("beta0",), b0, "degree", "initial store pitch beta(0)"),
                "tip0": (("tip0",), w0, "1", "initial tip displacement w(0)/h (first plate mode)")},
         attrs=provenance(config) | {"store_span": store_span, "speed_m_s": speed, "gap_ratio": gap_ratio,
-                                    "duration_s": duration, "seconds": seconds, "n_cases": len(cases)})
+                                    "duration_s": duration, "seconds": seconds, "n_cases": len(cases),
+                                    "beta0_store": config.store_names[axis] if stores else ""})
     return ds
+
+
+def _axis_store(config: ModelConfig, beta0_store) -> int:
+    """The index of the store whose initial pitch is the β(0) axis (``beta0_store``: its name or ``beta_<name>``)."""
+    if beta0_store is None:
+        return 0
+    from ..config import ConfigError
+
+    names = config.store_names
+    name = str(beta0_store)
+    if name not in names and name.startswith("beta_") and name[5:] in names:
+        name = name[5:]
+    if name not in names:
+        raise ConfigError(f"beta0_store: no store named {beta0_store!r} (the stores: {', '.join(names) or 'none'})")
+    return names.index(name)
 
 
 def basins_to_dict(ds) -> dict:

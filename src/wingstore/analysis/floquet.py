@@ -98,20 +98,17 @@ def orbit_states(hb, y: np.ndarray, phases: np.ndarray) -> np.ndarray:
 
 
 def state_harmonics(hb, y: np.ndarray) -> np.ndarray:
-    """X_k (H+1, state_size) of the orbit y."""
+    """X_k (H+1, state_size) of the orbit y: X_k = Xb_k Ξ_k, the states of the displacement harmonics
+    (``branches.problem.dynamic_stiffness``; equal to (z_k L1 - L0)⁻¹ z_k^{1/2} S F_k on the orbit, and defined
+    also where z L1 - L0 is singular at z = 1: a degree of freedom held by a freeplay spring alone)."""
+    from .branches.problem import dynamic_stiffness
+
     p = hb.problem
     Xi = hb.xi(y)
-    om, U = hb.omega(y), hb.speed(y)
-    sy = p.system(U)
-    if hb.rates:
-        _, theta, F, _, _ = hb.orbit_forces(Xi, om, U, jacobian=False)
-    else:
-        theta = om * sy.dt
-        F, _ = hb.forces(Xi, theta, jacobian=False)
-    z = np.exp(1j * hb.k * theta)
-    A = z[:, None, None] * sy.L1 - sy.L0
-    rhs = (sy.S @ F.T).T * np.exp(0.5j * hb.k * theta)[:, None]
-    return np.linalg.solve(A, rhs[..., None])[..., 0]
+    sy = p.system(hb.speed(y))
+    theta = hb.omega(y) * sy.dt
+    Xb, _ = dynamic_stiffness(sy, np.exp(1j * hb.k * theta), np.exp(0.5j * hb.k * theta), p.displacement)
+    return np.einsum("kij,kj->ki", Xb, Xi)
 
 
 @one_blas_thread()  # the matrices are small: BLAS held to one thread (``wingstore.threads``)

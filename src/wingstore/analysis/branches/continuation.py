@@ -173,13 +173,17 @@ def continue_branch(problem: BranchProblem, start: Onset, harmonics: int = 15, s
     direction = hb.to_y(Xi, omega0, start.speed) - base
     if first_amplitude is None:
         first_amplitude = 0.01
-        if problem.spring is not None and problem.gap > 0 and start.about == "engaged":
-            margin = abs(problem.spring.vector @ start.rest) - problem.gap  # distance of x_s* from the gap edge
-            xs1 = 2 * abs(problem.spring.vector @ V)
-            first_amplitude = min(0.01, 0.25 * margin / xs1) if xs1 > 0 else 0.01
-        if problem.spring is not None and problem.gap > 0 and start.about == "inside":
-            xs1 = 2 * abs(problem.spring.vector @ V)
-            first_amplitude = min(0.01, 0.25 * problem.gap / xs1) if xs1 > 0 else 0.01
+        # each gapped spring's distance of x_s* from its gap edge bounds the first amplitude (engaged: beyond
+        # the edge, inside: within the gap), so the first orbit keeps the onset's contact set
+        sides = start.sides or ((1 if start.about == "engaged" else 0,) * len(problem.springs))
+        if start.about not in ("linear", "seeded") and start.rest is not None:
+            for sg, sp in zip(sides, problem.springs):
+                if sp.gap <= 0:
+                    continue
+                margin = abs(sp.vector @ start.rest) - sp.gap if sg else sp.gap
+                xs1 = 2 * abs(sp.vector @ V)
+                if xs1 > 0:
+                    first_amplitude = min(first_amplitude, 0.25 * margin / xs1)
     A = 1.0
     W = np.concatenate([np.full(hb.size, 1.0 / A**2), [1 / 0.2**2, (start.speed / (hi - lo)) ** 2]])
     t = direction / np.sqrt(direction @ (W * direction))

@@ -8,7 +8,7 @@ import time
 import numpy as np
 
 from .continuation import continue_branch
-from .onset import onset
+from .onset import onset, pattern_name, side_patterns
 from .problem import GROWTH_TOL, BranchProblem, wing_problem
 from .seeded import add_march, march_to_dict, seeded_branches, wing_lyapunov
 from .seeding import march_wing
@@ -25,15 +25,30 @@ def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: 
     """Onsets, branches, stability and events of ``problem`` (the objects behind :func:`lco_branches`).
 
     Returns (branches, onsets) with ``onsets`` the :class:`Onset` of each kind in ``("engaged",
-    "inside")`` that applies.
+    "inside")`` that applies.  With several gapped springs (several stores) every combination of sides of the
+    kinds in ``starts`` (:func:`~wingstore.analysis.branches.onset.side_patterns`; ``"mixed"``: some springs
+    engaged, some inside their gaps) has its onset, keyed by its name (``engaged`` for every spring on its + edge,
+    ``inside``, ``sides +-``, …), and each gives a branch.
     """
-    onsets = {"engaged": onset(problem, "engaged", onset_range, growth_tol=growth_tol)}
-    if problem.spring is not None and problem.gap > 0:
-        onsets["inside"] = onset(problem, "inside", onset_range, growth_tol=growth_tol)
+    several = len(problem.gapped) > 1
+    if not several:
+        onsets = {"engaged": onset(problem, "engaged", onset_range, growth_tol=growth_tol)}
+        if problem.gapped:
+            onsets["inside"] = onset(problem, "inside", onset_range, growth_tol=growth_tol)
+        keys = {st: [st] for st in starts}
+    else:
+        onsets, keys = {}, {}
+        for kind in ("engaged", "inside", "mixed"):
+            if kind == "mixed" and kind not in starts:
+                continue
+            keys[kind] = []
+            for sides in side_patterns(problem, kind):
+                name = pattern_name(problem, sides)
+                onsets[name] = onset(problem, "engaged", onset_range, growth_tol=growth_tol, sides=sides)
+                keys[kind].append(name)
     branches = []
-    for st in starts:
-        o = onsets.get(st)
-        if o is None or o.speed is None:
+    for o in (onsets[k] for st in starts for k in keys.get(st, ()) if k in onsets):
+        if o.speed is None:
             continue
         lo, hi = map(float, speed_range)  # from the onset, which may lie outside the range, into it
         br = continue_branch(problem, o, harmonics, (min(lo, o.speed), max(hi, o.speed)), **continuation)
@@ -57,6 +72,21 @@ _VARS = {
     "x_max_over_gap": ("1", "largest spring deflection x_s at the half steps / gap delta"),
     "tail_share": ("1", "share of the oscillation energy in the top third of the harmonics (truncation indicator)"),
 }
+
+
+def _store_vars(problem: BranchProblem) -> dict:
+    """The per-store variables of several stores (the first store's are the plain ``beta_*`` and ``x_*``)."""
+    out = {}
+    if len(problem.beta_indices) > 1:
+        for name in problem.store_names[1:]:
+            out[f"beta_rms_{name}_deg"] = ("deg", f"store {name}'s pitch rms over the period (about zero)")
+            out[f"beta_mean_{name}_deg"] = ("deg", f"store {name}'s mean pitch (DC harmonic)")
+            out[f"beta_peak_{name}_deg"] = ("deg", f"largest |pitch| of store {name} over the period")
+    for j, name in enumerate(problem.spring_names[1:], start=1):
+        if problem.springs[j].gap > 0:
+            out[f"x_min_over_gap_{name}"] = ("1", f"smallest spring deflection of store {name} / its gap")
+            out[f"x_max_over_gap_{name}"] = ("1", f"largest spring deflection of store {name} / its gap")
+    return out
 
 
 def _attrs(units, long_name, **extra):
@@ -210,8 +240,8 @@ def _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics,
                     ("keep_harmonics", keep_harmonics)):
         check_value(name, v, "bool")
     starts = check_value("starts", (starts,) if isinstance(starts, str) else starts, "tuple[str, ...]")
-    if not starts or any(x not in ("engaged", "inside") for x in starts):
-        raise ConfigError(f"starts: expected 'engaged' and/or 'inside' (got {starts!r})")
+    if not starts or any(x not in ("engaged", "inside", "mixed") for x in starts):
+        raise ConfigError(f"starts: expected 'engaged', 'inside' and/or 'mixed' (got {starts!r})")
     check_value("stability_harmonics", stability_harmonics, "int | None", 1, harmonics,
                 why=" (at most the branch's harmonics)")
     check_value("stability_every", stability_every, "int", 1, 10**6)
@@ -232,7 +262,8 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
     nb = len(branches)
     npt = max([len(b.points) for b in branches], default=0)
     n = problem.n_dof
-    data = {k: np.full((nb, npt), np.nan) for k in _VARS}
+    VARS = dict(_VARS) | _store_vars(problem)
+    data = {k: np.full((nb, npt), np.nan) for k in VARS}
     stable = np.zeros((nb, npt), bool)
     n_unst = np.full((nb, npt), -1, np.int64)
     growth = np.full((nb, npt), np.nan)
@@ -246,7 +277,7 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
         hb = br.hb
         for j, p in enumerate(br.points):
             o = hb.outputs(p.y)
-            for k in _VARS:
+            for k in VARS:
                 data[k][i, j] = o.get(k, np.nan)
             if keep_harmonics:
                 X = hb.xi(p.y)
@@ -272,7 +303,7 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
             grz.append((i, g["edge"], o["speed_m_s"], o["w_tip_rms_over_h"], o["frequency_hz"]))
     bp = ("branch", "point")
     ds = xr.Dataset()
-    for k, (u, ln) in _VARS.items():
+    for k, (u, ln) in VARS.items():
         ds[k] = (bp, data[k], _attrs(u, ln))
     ds["stable"] = (bp, stable, _attrs("1", f"all non-trivial Floquet growth rates ln|rho|/T <= {growth_tol:g} 1/s "
                                           "(False where not computed: see n_unstable)"))
@@ -336,6 +367,16 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
          "frequency at that onset"),
     ):
         ds[key] = ((), float("nan") if val is None else float(val), _attrs(u, ln))
+    if len(problem.springs) > 1:  # several stores: every combination's onset
+        names = list(onsets)
+        ds["onset_about"] = ("onset", np.array(names, object),
+                             _attrs("1", "rest point of the onset: engaged (every store's spring on its + edge), "
+                                         "inside (every store inside its gap) or sides <s> (each gapped store's "
+                                         "side: + / - edge, 0 inside)"))
+        for key, attr, u, ln in (("onset_speeds_m_s", "speed", "m/s", "onset speed of that rest point"),
+                                 ("onset_frequencies_hz", "frequency_hz", "Hz", "frequency at that onset")):
+            vals = [getattr(onsets[k], attr) for k in names]
+            ds[key] = ("onset", np.array([np.nan if v is None else v for v in vals], float), _attrs(u, ln))
     ds.attrs.update({k: v for k, v in problem.attrs.items()})
     ds.attrs.update(harmonics=harmonics, stability_harmonics=int(stability_harmonics or 0) if stability else 0,
                     growth_tol_1_s=growth_tol, freeplay_method=branches[0].hb.freeplay if branches else "exact",

@@ -95,7 +95,7 @@ from __future__ import annotations
 import numpy as np
 
 from .contact import _contact
-from .problem import BranchProblem
+from .problem import BranchProblem, dynamic_stiffness, free_dofs
 
 __all__ = ["HarmonicBalance"]
 
@@ -123,7 +123,7 @@ class HarmonicBalance:
         # exact for a polynomial of degree g and for its Jacobian's 2H harmonics: (g + 1) H + 1 samples
         deg = max(3, int(p.rate_degree)) if p.rates else 3
         nt_min = (deg + 1) * H + 2
-        if freeplay == "aft" and p.spring is not None and p.gap > 0:
+        if freeplay == "aft" and p.gapped:
             nt_min = max(nt_min, 16 * (H + 1))
         self.Nt = int(max(n_time or 0, nt_min))
         if self.Nt < (deg + 1) * H + 1:
@@ -131,13 +131,16 @@ class HarmonicBalance:
         self.n_grid = int(n_grid or max(256, 16 * (H + 1)))
         self.k = np.arange(H + 1)
         self.omega_ref, self.speed_ref = float(omega_ref), float(speed_ref)
-        self.ell = p.gap if p.gap > 0 else p.length
+        # the unknowns' length: the (smallest) freeplay gap, else h
+        self.ell = min(p.springs[j].gap for j in p.gapped) if p.gapped else p.length
         self.s = self.ell * p.dof_scale
         self.size = n * (2 * H + 1)
         # residual scale: the engaged static stiffness at the reference point, per DOF
         D0 = self.transfer(omega_ref, speed_ref)[0][0].real
-        Jl = p.jacobian(np.zeros(n)) if p.spring is None or p.gap == 0 else p.jacobian(np.zeros(n)) - (
-            p.spring.stiffness * np.outer(p.spring.vector, p.spring.vector))
+        self.free = free_dofs(p, D0)  # held by nothing: their DC harmonic pinned to 0 (``free_dofs``)
+        Jl = p.jacobian(np.zeros(n))
+        for j in p.gapped:  # each gapped spring taken engaged
+            Jl = Jl - p.springs[j].stiffness * np.outer(p.springs[j].vector, p.springs[j].vector)
         d = np.abs(np.diag(D0 - Jl))
         self.r = self.s * np.maximum(d, 1e-6 * d.max())
         rre = np.concatenate([[0], 2 * self.k[1:] - 1])
@@ -184,14 +187,10 @@ class HarmonicBalance:
         sy = self.problem.system(speed)
         theta = omega * sy.dt
         z = np.exp(1j * self.k * theta)
-        A = z[:, None, None] * sy.L1 - sy.L0
-        X = np.linalg.solve(A, np.broadcast_to(sy.S.astype(complex), (self.H + 1,) + sy.S.shape))
-        half = np.exp(0.5j * self.k * theta)[:, None, None]
-        G = X[:, self.problem.displacement, :] * half
-        D = np.linalg.inv(G)
+        Xb, D = dynamic_stiffness(sy, z, np.exp(0.5j * self.k * theta), self.problem.displacement)
         if not rates:
             return D, theta
-        T = (X[:, self.problem.velocity, :] * half) @ D  # V_k = Gv_k D_k Ξ_k
+        T = Xb[:, self.problem.velocity, :]  # V_k = Gv_k D_k Ξ_k
         Cv = np.cos(0.5 * self.k * theta)[:, None, None] * T
         Ca = (2j * np.sin(0.5 * self.k * theta) / sy.dt)[:, None, None] * T
         return D, theta, (Cv, Ca)
@@ -215,8 +214,9 @@ class HarmonicBalance:
             tau = tau3[0] if jacobian else None
         else:
             tau = np.zeros((4 * H + 1, n, n), complex) if jacobian else None
-        sp = p.spring
-        aft_spring = sp is not None and sp.gap > 0 and self.freeplay == "aft"
+        springs = p.springs
+        aft = [sp for sp in springs if sp.gap > 0 and self.freeplay == "aft"]  # sampled with the plate force
+        aft_spring = bool(aft)
         if self.rates:
             # the samples of the midpoint displacement, midpoint velocity and acceleration at ψ_j = 2πj/N_t
             Cv, Ca = rates
@@ -226,12 +226,12 @@ class HarmonicBalance:
             X[2, : H + 1] = np.einsum("kij,kj->ki", Ca, Xi) * Nt
             m, mv, ma = np.fft.irfft(X, n=Nt, axis=1)
             f = p.rate_force(m, mv, ma)
-            if aft_spring:
+            for sp in aft:
                 f = f + sp.force(m)
             F += np.fft.rfft(f, axis=0)[: H + 1] / Nt
             if jacobian:
                 J = np.stack(p.rate_jacobian(m, mv, ma))
-                if aft_spring:
+                for sp in aft:
                     J[0] += sp.jacobian(m)
                 Jh = np.fft.fft(J, axis=1) / Nt
                 tau3 += Jh[:, np.arange(-2 * H, 2 * H + 1) % Nt]
@@ -245,7 +245,7 @@ class HarmonicBalance:
                 f += p.cubic_force(m)
                 if jacobian:
                     J += p.cubic_jacobian(m)
-            if aft_spring:
+            for sp in aft:
                 f += sp.force(m)
                 if jacobian:
                     J += sp.jacobian(m)
@@ -253,15 +253,19 @@ class HarmonicBalance:
             if jacobian:
                 Jh = np.fft.fft(J, axis=0) / Nt
                 tau += Jh[np.arange(-2 * H, 2 * H + 1) % Nt]
-        if sp is not None and not aft_spring:
+        # each store's spring: linear (δ = 0) or its exact contact integrals against its own ±δ_s
+        for j, sp in enumerate(springs):
+            if sp.gap > 0 and self.freeplay == "aft":
+                continue
             aa = np.outer(sp.vector, sp.vector)
+            key = "" if j == 0 else f"_{j}"
             if sp.gap == 0:
                 F += -sp.stiffness * (M @ sp.vector)[:, None] * sp.vector
                 if jacobian:
                     tau[2 * H] += -sp.stiffness * aa
                 if info is not None:
                     xs = M @ sp.vector
-                    info["x_amp"] = float(np.abs(xs[1:]).sum() * 2)
+                    info["x_amp" + key] = float(np.abs(xs[1:]).sum() * 2)
             else:
                 s = M @ sp.vector
                 chp, chm, x_min, x_max = _contact(s, sp.gap, self.n_grid)
@@ -274,7 +278,7 @@ class HarmonicBalance:
                 if jacobian:
                     tau += -sp.stiffness * chi[:, None, None] * aa
                 if info is not None:
-                    info.update(x_min=x_min, x_max=x_max, contact=float(chi[2 * H].real))
+                    info.update({"x_min" + key: x_min, "x_max" + key: x_max, "contact" + key: float(chi[2 * H].real)})
         return (F, tau3) if self.rates else (F, tau)
 
     def orbit_forces(self, Xi: np.ndarray, omega: float, speed: float, jacobian: bool = True):
@@ -293,10 +297,16 @@ class HarmonicBalance:
         Xi = self.xi(y)
         if self.rates:
             D, _, F, _, _ = self.orbit_forces(Xi, self.omega(y), self.speed(y), jacobian=False)
-            return self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r)
+            return self._pin(self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r), y)
         D, theta = self.transfer(self.omega(y), self.speed(y))
         F, _ = self.forces(Xi, theta, jacobian=False)
-        return self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r)
+        return self._pin(self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r), y)
+
+    def _pin(self, R: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """The DC rows of the free displacements (:func:`~.problem.free_dofs`) replaced by Ξ_0 = 0."""
+        if self.free.size:
+            R[self.free] = y[self.free]
+        return R
 
     def jacobian(self, y: np.ndarray, fd_step: float = 1e-7):
         """(R, ∂R/∂y) with ∂R/∂u analytic and ∂R/∂w, ∂R/∂v by forward differences."""
@@ -320,7 +330,7 @@ class HarmonicBalance:
             c = np.cos(0.5 * self.k * theta)
             Tm = tau[K[:, None] - K[None, :] + 2 * H] * c[None, :, None, None]
             Tp = tau[K[:, None] + K[None, :] + 2 * H] * c[None, :, None, None]
-        R = self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r)
+        R = self._pin(self.pack((np.einsum("kij,kj->ki", D, Xi) - F) / self.r), y)
         P = Tm + Tp
         P[:, 0] = Tm[:, 0]
         Q = 1j * (Tm - Tp)
@@ -342,6 +352,9 @@ class HarmonicBalance:
         Ju = rs[:, None] * Ju * cs[None, :]
         out = np.empty((self.size, self.size + 2))
         out[:, : self.size] = Ju
+        if self.free.size:
+            out[self.free] = 0.0
+            out[self.free, self.free] = 1.0
         for j in (0, 1):
             yy = y.copy()
             yy[self.size + j] += fd_step
@@ -373,15 +386,23 @@ class HarmonicBalance:
             out.update(beta_rms_deg=rms(b), beta_mean_deg=float(b[0].real), beta_peak_deg=float(np.abs(bt).max()))
         else:
             out.update(beta_rms_deg=float("nan"), beta_mean_deg=float("nan"), beta_peak_deg=float("nan"))
+        several = len(p.beta_indices) > 1
+        for j, name in zip(p.beta_indices[1:] if several else (), p.store_names[1:]):
+            b = Xi[:, j] * (180.0 / np.pi)
+            out.update({f"beta_rms_{name}_deg": rms(b), f"beta_mean_{name}_deg": float(b[0].real),
+                        f"beta_peak_{name}_deg": float(np.abs((E @ b).real).max())})
         if p.spring is not None:
             _, theta = self.transfer(om, self.speed(y))
-            if p.gap > 0:
-                c = np.cos(0.5 * self.k * theta)
-                s = (c[:, None] * Xi) @ p.spring.vector
-                _, _, xmin, xmax = _contact(s, p.gap, self.n_grid, extremes=True)
-                out.update(x_min_over_gap=xmin / p.gap, x_max_over_gap=xmax / p.gap)
-            else:
-                out.update(x_min_over_gap=float("nan"), x_max_over_gap=float("nan"))
+            c = np.cos(0.5 * self.k * theta)
+            names = p.spring_names
+            for j, sp in enumerate(p.springs):
+                key = "" if j == 0 else f"_{names[j]}"
+                if sp.gap > 0:
+                    s = (c[:, None] * Xi) @ sp.vector
+                    _, _, xmin, xmax = _contact(s, sp.gap, self.n_grid, extremes=True)
+                    out.update({"x_min_over_gap" + key: xmin / sp.gap, "x_max_over_gap" + key: xmax / sp.gap})
+                else:
+                    out.update({"x_min_over_gap" + key: float("nan"), "x_max_over_gap" + key: float("nan")})
         # share of the motion in the harmonics above the first (a convergence indicator)
         tot = np.sum(np.abs(Xi[1:] / self.s) ** 2)
         out["higher_harmonic_share"] = float(np.sum(np.abs(Xi[2:] / self.s) ** 2) / tot) if tot > 0 else 0.0

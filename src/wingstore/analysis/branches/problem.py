@@ -18,7 +18,8 @@ import numpy as np
 from ...coupling import DiscreteSystem
 from ...threads import one_blas_thread as _one_blas_thread
 
-__all__ = ["LinearSystem", "GapSpring", "BranchProblem", "wing_problem", "one_blas_thread", "GROWTH_TOL"]
+__all__ = ["LinearSystem", "GapSpring", "BranchProblem", "wing_problem", "one_blas_thread", "GROWTH_TOL",
+           "dynamic_stiffness", "free_dofs"]
 
 GROWTH_TOL = 0.05  #: 1/s, the flutter criterion of ``wingstore.analysis.flutter`` (docs/conventions.md)
 
@@ -33,6 +34,42 @@ def one_blas_thread(fun):
 #: the linear part of the map at one speed, L1 xⁿ⁺¹ = L0 xⁿ + S f^{n+½}: the package's one linear system
 #: (a typical section is given by ``LinearSystem(speed=, dt=, L1=, L0=, S=)``; Φ and Γ follow)
 LinearSystem = DiscreteSystem
+
+
+def dynamic_stiffness(system: LinearSystem, z: np.ndarray, half: np.ndarray, displacement: np.ndarray):
+    """(X, D) per harmonic: the states and forces of unit displacement harmonics, (z L1 - L0) X = z^{1/2} S F with
+    P X = Ξ, i.e. F = D Ξ and X = Xb Ξ (D = G⁻¹ of the receptance G = z^{1/2} P (z L1 - L0)⁻¹ S; ``harmonic``'s
+    docstring), z, half = z^{1/2} (K,).  Solved as one bordered system [[z L1 - L0, -z^{1/2} S], [P, 0]] per
+    harmonic, so a degree of freedom whose only stiffness is a freeplay spring (left out of the linear map: a
+    store of zero mass and body, whose z = 1 matrix z L1 - L0 is singular) still has its D (a zero row there).
+    Returns Xb (K, n_state, n) and D (K, n, n)."""
+    L1, L0, S = system.L1, system.L0, system.S
+    ns, n = L1.shape[0], len(displacement)
+    A = z[:, None, None] * L1 - L0
+    a_scale = float(np.abs(A).max())
+    sigma = float(np.abs(S).max()) / a_scale  # the border's columns and rows scaled like A's
+    B = np.zeros((z.size, ns + n, ns + n), complex)
+    B[:, :ns, :ns] = A
+    B[:, :ns, ns:] = -(half / sigma)[:, None, None] * S
+    B[:, ns + np.arange(n), np.asarray(displacement)] = a_scale
+    rhs = np.zeros((ns + n, n), complex)
+    rhs[ns:] = a_scale * np.eye(n)
+    Y = np.linalg.solve(B, np.broadcast_to(rhs, (z.size,) + rhs.shape))
+    return Y[:, :ns], Y[:, ns:] / sigma
+
+
+def free_dofs(problem, D0: np.ndarray) -> np.ndarray:
+    """Indices of the displacements that nothing holds: a zero row and column of the static stiffness D0 and of
+    every force (each spring's k a aᵀ, the force Jacobian at a random ξ) — the pitch of a store of zero mass,
+    body and spring, a free rotation whose mean is arbitrary.  The harmonic balance and the rest points pin their
+    DC harmonic to 0 (where the march, started at rest, keeps them); their oscillating harmonics stay unknowns."""
+    M = np.abs(np.asarray(D0))
+    for sp in problem.springs:
+        M = M + sp.stiffness * np.abs(np.outer(sp.vector, sp.vector))
+    xi = np.random.default_rng(0).normal(size=problem.n_dof) * (problem.length / problem.dof_scale)
+    M = M + np.abs(problem.jacobian(xi))
+    tol = 1e-12 * max(float(M.max()), 1e-300)
+    return np.flatnonzero((M.max(axis=0) <= tol) & (M.max(axis=1) <= tol))
 
 
 @dataclass(frozen=True, kw_only=True, eq=False)
@@ -65,9 +102,10 @@ class GapSpring:
 class BranchProblem:
     """Everything the branch code needs; :func:`wing_problem` builds it for the wing/store.
 
-    The nonlinear force on ξ is ``spring.force(ξ) + cubic_force(ξ) + rate_force(ξ, ξ̇, ξ̈)``
+    The nonlinear force on ξ is ``Σ_s springs[s].force(ξ) + cubic_force(ξ) + rate_force(ξ, ξ̇, ξ̈)``
     (at the step's midpoint displacement, midpoint velocity and acceleration, ``harmonic``'s
-    docstring); ``cubic_force`` must be a polynomial of degree ≤ 3 in ξ, ``rate_force`` one
+    docstring), ``springs`` = (``spring``,) + ``other_springs``: one freeplay spring per store, each with its
+    own vector, stiffness and gap; ``cubic_force`` must be a polynomial of degree ≤ 3 in ξ, ``rate_force`` one
     of degree ≤ ``rate_degree`` in (ξ, ξ̇, ξ̈) together (their AFT evaluations are then
     exact).  ``rate_force`` needs ``velocity``, the indices of ξ̇ in the state.
     """
@@ -77,6 +115,7 @@ class BranchProblem:
     displacement: np.ndarray  #: indices of ξ in the state x (n_dof,)
     system_at: Callable[[float], LinearSystem]  #: U [m/s] -> LinearSystem
     spring: GapSpring | None = None
+    other_springs: tuple = ()  #: GapSpring of each further store (several stores; ``spring`` is the first's)
     cubic_force: Callable | None = None  #: ξ (..., n) -> f (..., n)
     cubic_jacobian: Callable | None = None  #: ξ (..., n) -> ∂f/∂ξ (..., n, n)
     rate_force: Callable | None = None  #: (ξ, ξ̇, ξ̈) (..., n) each -> f (..., n)
@@ -84,7 +123,9 @@ class BranchProblem:
     rate_degree: int = 5  #: polynomial degree of ``rate_force`` in (ξ, ξ̇, ξ̈)
     velocity: np.ndarray | None = None  #: indices of ξ̇ in the state x (n_dof,), needed with ``rate_force``
     tip: np.ndarray  #: w_tip = tip · ξ [m]
-    beta_index: int | None = None  #: ξ index of the store pitch [rad]
+    beta_index: int | None = None  #: ξ index of the (first) store pitch [rad]
+    beta_indices: tuple = ()  #: ξ index of every store's pitch (several stores; the first is ``beta_index``)
+    store_names: tuple = ()  #: every store's output name (several stores: ``beta_rms_<name>_deg``, …)
     length: float  #: h [m]: amplitudes are reported over it
     dof_scale: np.ndarray  #: displacement of each DOF that moves the outputs by one length unit
     flutter_speed: float | None = None  #: the linear flutter speed of the package's flutter search [m/s]
@@ -102,10 +143,30 @@ class BranchProblem:
             s = self._cache[key] = self.system_at(key)
         return s
 
+    def __post_init__(self):
+        if self.other_springs and self.spring is None:
+            raise ValueError("other_springs: further springs need a first one (spring)")
+
+    @property
+    def springs(self) -> tuple:
+        """Every freeplay spring: (``spring``,) + ``other_springs`` (empty without a spring)."""
+        return () if self.spring is None else (self.spring,) + tuple(self.other_springs)
+
     @property
     def gap(self) -> float:
-        """The freeplay gap δ [m] (0 without a spring)."""
+        """The (first) freeplay gap δ [m] (0 without a spring)."""
         return self.spring.gap if self.spring is not None else 0.0
+
+    @property
+    def gapped(self) -> tuple:
+        """Indices into :attr:`springs` of the springs with a gap (δ > 0)."""
+        return tuple(j for j, s in enumerate(self.springs) if s.gap > 0)
+
+    @property
+    def spring_names(self) -> tuple:
+        """A name per spring: the stores' names where given (``store_names``), else ``spring1``, ``spring2``, …"""
+        n = len(self.springs)
+        return tuple(self.store_names[:n]) if len(self.store_names) >= n else tuple(f"spring{j + 1}" for j in range(n))
 
     @property
     def rates(self) -> bool:
@@ -117,8 +178,8 @@ class BranchProblem:
         given: a rest point)."""
         xi = np.asarray(xi, float)
         out = np.zeros_like(xi)
-        if self.spring is not None:
-            out += self.spring.force(xi)
+        for sp in self.springs:
+            out += sp.force(xi)
         if self.cubic_force is not None:
             out += self.cubic_force(xi)
         if self.rate_force is not None:
@@ -133,8 +194,8 @@ class BranchProblem:
     def _jacobian(self, xi):
         xi = np.asarray(xi, float)
         out = np.zeros(xi.shape + (self.n_dof,))
-        if self.spring is not None:
-            out += self.spring.jacobian(xi)
+        for sp in self.springs:
+            out += sp.jacobian(xi)
         if self.cubic_jacobian is not None:
             out += self.cubic_jacobian(xi)
         return out
@@ -163,7 +224,8 @@ def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
     same truncation ``cubic_tol``; its plate part is the law evaluated with an infinite
     gap: ``cubic_force`` for the von Kármán plate, ``rate_force`` with the step's velocity
     and acceleration for the large-deflection one) and the linear flutter speed
-    (``flutter.flutter_speed``).
+    (``flutter.flutter_speed``).  Every store carries its own freeplay spring: its vector a_s, stiffness and
+    gap δ_s = ``Store.gap(gap_ratio, h)`` (its own ``gap_ratio``, else the argument), as in the march.
     """
     from ...coupling import discrete_system
     from ..flutter import flutter_speed
@@ -176,12 +238,12 @@ def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
     N = model.wing.n_modes
     lay = discrete_system(model, 20.0, linear_spring=False).layout
     n = lay.n_dof
-    spring = None
-    if forces.freeplay is not None:
-        if forces.freeplay.law != "continuous":
+    springs = []
+    for s, law, a in zip(model.config.stores, forces.freeplays, forces.spring_vectors if forces.n_stores else ()):
+        if law.law != "continuous":
             raise ValueError("freeplay.law: the branch code needs the continuous law (the literal one jumps)")
-        spring = GapSpring(stiffness=float(forces.freeplay.stiffness), vector=np.array(forces.spring_vector, float),
-                           gap=float(gap_ratio) * h)
+        springs.append(GapSpring(stiffness=float(law.stiffness), vector=np.array(a, float),
+                                 gap=float(s.gap(float(gap_ratio), h))))
     cubic_force = cubic_jacobian = rate_force = rate_jacobian = None
     plate = forces.plate
     degree = 3
@@ -208,15 +270,16 @@ def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
     tip = np.zeros(n)
     tip[:N] = model.wing.psi_tip
     ref = np.abs(tip)
-    if spring is not None:
-        ref = np.maximum(ref, np.abs(spring.vector))
+    for sp in springs:
+        ref = np.maximum(ref, np.abs(sp.vector))
     ref = np.maximum(ref, 1e-3 * ref.max())
     uf = flutter_speed(model)
     return BranchProblem(
         n_dof=n, state_size=lay.size, displacement=np.arange(lay.size)[lay.displacement], system_at=system_at,
-        spring=spring, cubic_force=cubic_force, cubic_jacobian=cubic_jacobian, rate_force=rate_force,
+        spring=springs[0] if springs else None, other_springs=tuple(springs[1:]), cubic_force=cubic_force, cubic_jacobian=cubic_jacobian, rate_force=rate_force,
         rate_jacobian=rate_jacobian, rate_degree=degree, velocity=np.arange(lay.size)[lay.velocity], tip=tip,
-        beta_index=n - 1 if model.has_store else None,
+        beta_index=N if model.has_store else None, beta_indices=tuple(range(N, n)),
+        store_names=tuple(model.config.store_names),
         length=h, dof_scale=1.0 / ref, flutter_speed=uf.speed, flutter_frequency_hz=uf.frequency_hz,
         attrs=dict(store_span=float(model.config.store.span_fraction) if model.has_store else float("nan"),
                    gap_ratio=float(gap_ratio), plate_nonlinearity=int(bool(plate_nonlinearity)), cubic_tol=cubic_tol),

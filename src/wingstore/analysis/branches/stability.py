@@ -90,19 +90,27 @@ def _stability(branch: Branch, harmonics: int | None, growth_tol: float, locate:
 
 
 def _grazing(branch: Branch, locate: bool, tol: float, max_iter: int):
-    """Where the orbit's spring deflection x_s just touches ±δ (its max or min crosses a gap edge)."""
+    """Where a spring deflection x_s just touches ±δ_s (its max or min crosses a gap edge), for each store's
+    spring with a gap (the edges of the first named as before, the others ``<store>: max=+gap`` …)."""
     hb = branch.hb
-    if hb.problem.spring is None or hb.problem.gap <= 0:
+    p = hb.problem
+    if not p.gapped:
         return
-    tests = {"max=+gap": lambda o: o["x_max_over_gap"] - 1, "max=-gap": lambda o: o["x_max_over_gap"] + 1,
-             "min=+gap": lambda o: o["x_min_over_gap"] - 1, "min=-gap": lambda o: o["x_min_over_gap"] + 1}
-    outs = [hb.outputs(p.y) for p in branch.points]
+    names = p.spring_names
+    tests = {}
+    for j in p.gapped:
+        key = "" if j == 0 else f"_{names[j]}"
+        pre = "" if j == 0 else f"{names[j]}: "
+        for edge, ext, lvl in (("max=+gap", "x_max", 1), ("max=-gap", "x_max", -1), ("min=+gap", "x_min", 1),
+                               ("min=-gap", "x_min", -1)):
+            tests[pre + edge] = lambda o, k=f"{ext}_over_gap{key}", lvl=lvl: o[k] - lvl
+    outs = [hb.outputs(q.y) for q in branch.points]
     for i in range(len(outs) - 1):
         for edge, fun in tests.items():
             fa, fb = fun(outs[i]), fun(outs[i + 1])
             if fa * fb < 0:
                 q = _locate(hb, branch.points[i], branch.points[i + 1], branch.weights,
-                            lambda p, fun=fun: fun(hb.outputs(p.y)), tol, max_iter, fun_tol=1e-8) if locate else None
+                            lambda pt, fun=fun: fun(hb.outputs(pt.y)), tol, max_iter, fun_tol=1e-8) if locate else None
                 branch.grazing.append(dict(edge=edge, point=q if q is not None else branch.points[i + 1], after=i))
 
 
