@@ -57,8 +57,8 @@ def test_store_of_zero_mass_body_and_spring_leaves_the_branch_unchanged():
     """The paper's store at 0.68 c alone and with GHOST beside it (d = 0.5, von Kármán plate, H = 4, 10 points
     with their Floquet multipliers): the same onset, points, amplitudes, frequencies, grazing and stability to
     round-off (1e-9: the two balances differ only by the ghost's decoupled rows, eliminated by a larger bordered
-    solve; measured 8e-12), the ghost's pitch identically 0, and every multiplier of the single store among the
-    two-store ones (1e-7; the ghost adds its free rotation's |ρ| = 1 pair).  Its pitch is held by nothing, so its
+    solve; measured 6e-12), the ghost's pitch identically 0, and every multiplier of the single store among the
+    two-store ones (1e-7, measured 2e-10; the ghost adds its free rotation's |ρ| = 1 pair).  Its pitch is held by nothing, so its
     mean is pinned at 0 (``branches.problem.free_dofs``; the balance's DC row of it reads 0 = 0 otherwise)."""
     one, ghost = _model(SMALL), _model(SMALL.with_stores([SMALL.store, GHOST]))
     kw = dict(plate_nonlinearity=True, max_points=10, starts=("engaged",), n_multipliers=12)
@@ -133,7 +133,7 @@ def test_two_store_lco_matches_the_march_to_the_truncation_error(lco):
     eliminated exactly per harmonic), so the march differs from the H = 8 orbit by that orbit's truncation only:
     its w_tip rms and frequency lie within 1.5 times the H = 8 → 16 change (measured 1.9e-5 and 2.2e-6; the
     march's differences 1.7e-5 and 2.4e-6) plus 5e-6 (the engine's Newton tolerance 1e-6 and float32 records),
-    and they are the H = 16 orbit's to a third of that change (measured 2.3e-6 and 1.4e-7): the difference is the
+    and they are the H = 16 orbit's to a third of that change (measured 2e-6 and 2e-7): the difference is the
     truncation, not a modelling gap.  The outer store's pitch rms likewise (truncation 3.7e-7, march 3e-8)."""
     out, o16, m = lco["out"], lco["out16"], lco["march"]
     assert lco["status"] == "ok"
@@ -183,16 +183,19 @@ def _oscillatory_onset(model, near: float) -> float:
     return brentq(sigma, near - 0.5, near + 0.5, xtol=1e-10, rtol=1e-13)
 
 
-def test_onset_of_every_side_combination_is_the_flutter_speed_of_its_engaged_springs(two):
+def test_onset_of_every_side_combination_is_the_flutter_speed_of_its_engaged_springs():
     """Without the plate term each spring is linear on its engaged side and absent inside its gap, so the
     linearisation about the rest point of a side combination is the linear system with exactly the engaged
     springs: the onset (``onset(sides=…)``, the tangent map about the rest point, springs left out of the linear
     map and taken from the force's Jacobian) must be the linear flutter speed of the system with the engaged
     springs in K — for (+,+) and (+,-) ``flutter.flutter_speed`` of the full model (1e-6 relative: its Brent
-    tolerance 1e-5 m/s; measured 2e-9), for (+,0), (0,+) and (0,0) the oscillatory onset of the linear map of the
-    model whose free stores have no spring (1e-8: both Brent to 1e-10)."""
+    tolerance 1e-5 m/s; measured 1.4e-9), for (+,0), (0,+) and (0,0) the oscillatory onset of the linear map of the
+    model whose free stores have no spring (1e-8: both Brent to 1e-10; measured 2e-14).  The stores undamped here: a store's
+    modal damping scales with its spring, so removing the spring would change the system by more than the spring."""
     from wingstore.analysis.flutter import flutter_speed
 
+    cfg = dataclasses.replace(TWO, damping=Damping(plate_ratio=0.02))  # no store damping: it scales with the spring
+    two = _model(cfg)
     p = wing_problem(two, 0.5, False)
     pats = {k: side_patterns(p, k) for k in ("engaged", "inside", "mixed")}
     assert pats == {"engaged": [(1, 1), (1, -1)], "inside": [(0, 0)], "mixed": [(1, 0), (0, 1)]}
@@ -202,8 +205,8 @@ def test_onset_of_every_side_combination_is_the_flutter_speed_of_its_engaged_spr
         assert o.sides == sides and abs(o.speed / uf.speed - 1) < 1e-6 and abs(o.frequency_hz / uf.frequency_hz - 1) < 1e-5
     for sides in ((1, 0), (0, 1), (0, 0)):
         o = onset(p, sides=sides)
-        stores = [s if sg else dataclasses.replace(s, spring=0.0) for s, sg in zip(TWO.stores, sides)]
-        ref = _oscillatory_onset(_model(TWO.with_stores(stores)), o.speed)
+        stores = [s if sg else dataclasses.replace(s, spring=0.0) for s, sg in zip(cfg.stores, sides)]
+        ref = _oscillatory_onset(_model(cfg.with_stores(stores)), o.speed)
         assert o.sides == sides and abs(o.speed / ref - 1) < 1e-8, (sides, o.speed, ref)
 
 
