@@ -234,7 +234,8 @@ def test_bad_store_input_refused_in_one_line(text, where):
 
 
 def test_several_stores_refused_where_one_spring_is_carried():
-    """The harmonic balance carries one freeplay spring: asked for two stores it refuses in one line."""
+    """The one-spring accessors of the forces (``freeplay``, ``spring_vector``) refuse two stores in one line (the
+    harmonic balance takes every store's spring: ``tests/test_branches_stores.py``)."""
     from wingstore.nonlinear import forces_of
 
     f = forces_of(_model(SMALL.with_stores([Store(span_fraction=0.29), Store(span_fraction=0.55)])))
@@ -274,8 +275,7 @@ def test_every_command_accepts_a_two_store_case_file():
 @pytest.mark.slow
 def test_every_command_on_a_two_store_case_file(tmp_path):
     """Each command takes the keys it uses (``wingstore.casefile.used_keys``), so each gets its file; the
-    harmonic balance (``branches``) carries one freeplay spring and refuses two stores in one line (~20 s of
-    CPU in subprocesses)."""
+    harmonic balance (``branches``) takes both stores' springs (~20 s of CPU in subprocesses)."""
     import json
 
     import xarray as xr
@@ -311,6 +311,7 @@ def test_every_command_on_a_two_store_case_file(tmp_path):
                      "initial_conditions = [1]\nduration = 2.0\n")
     r = _cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--workers", "0", "--quiet")
     assert r.returncode == 0, r.stderr
-    r = _cli("branches", "--case", str(case), "--speed-range", "18", "20", "--json")
-    lines = [ln for ln in r.stderr.strip().splitlines() if ln]
-    assert r.returncode != 0 and len(lines) == 1 and "one store's freeplay spring" in lines[0]
+    r = _cli("branches", "--case", str(case), "--speed-range", "18", "20", "--harmonics", "4", "--stability-every",
+             "0", "--json")
+    assert r.returncode == 0, r.stderr
+    assert "onset_speed_m_s" in json.loads(r.stdout)

@@ -26,6 +26,9 @@ The pipeline, one module per stage:
 * :mod:`.seeding`, :mod:`.seeded` — branches through the periodic attractors of a coarse march;
 * :mod:`.dataset` — :func:`trace_branches` and :func:`lco_branches` (the public API) and the Dataset.
 
+Several stores: one freeplay spring per store (``BranchProblem.springs``, each with its own gap), rest points and
+onsets per combination of the stores' sides (``onset.side_patterns``), each store's pitch in the outputs by name.
+
 Cost (2 cores, BLAS held to one thread — threaded BLAS next to numba's pool ran
 10–50× slower): a 100-point branch at H = 15 in 6.5 s (d = 0.5, 512 Newton
 iterations of 12.6 ms, seven folds located) or 1.6 s (d = 0, 68 points); Hill's

@@ -118,7 +118,10 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     starts
         ``"engaged"`` (the onset about the rest point: offset on a gap edge for d > 0) and
         ``"inside"`` (the oscillatory onset of the spring-free system about ξ = 0, d > 0 only; on the
-        wing its orbits are unstable, the gap interior being statically divergent).  One branch each.
+        wing its orbits are unstable, the gap interior being statically divergent).  One branch each.  With
+        several stores (each with its own gap) ``"engaged"`` is every combination of edges (one of each mirror
+        pair: ``engaged``, ``sides +-``, …), ``"inside"`` every store inside its gap, and ``"mixed"`` the
+        combinations of some engaged and some free (``wingstore.analysis.branches.onset.side_patterns``).
     stability
         Floquet multipliers of every point (Hill's method for maps, ``wingstore.analysis.floquet``),
         with ``stability_harmonics`` H_s ≤ H (default H: the trivial multiplier is then exactly 1),

@@ -88,6 +88,15 @@ odd harmonics only), algebraic ≈ H^-3.8 with freeplay (4.6e-2, 3.7e-3, 4.5e-4,
 Jacobian: analytic for Ξ (block-diagonal D_k plus the Toeplitz blocks of the
 force Jacobian's harmonics), forward differences for ω and U (D_k, c_k and Δt
 depend on them).
+
+Several stores.  Each store's spring (``BranchProblem.springs``: its own vector a_s,
+stiffness k_s and gap δ_s) adds its own exact contact integrals to F_k and its own
+−k_s χ_s a_s a_sᵀ Toeplitz blocks to the Jacobian (χ_s the Fourier coefficients of its
+contact indicator); the unknowns are scaled by the smallest gap.  D_k is obtained from
+the bordered system [[z_k L1 − L0, −z_k^{1/2} S], [P, 0]] (``problem.dynamic_stiffness``),
+which also holds where z L1 − L0 is singular at z = 1 (a store held by its spring
+alone, zero mass and body); a displacement held by nothing (zero spring too) has its
+DC harmonic pinned to 0 (``problem.free_dofs``).
 """
 
 from __future__ import annotations
