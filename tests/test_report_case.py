@@ -9,24 +9,22 @@ SMALL = "[plate]\nmesh_divisions = 8\nn_modes = 4\nin_plane_modes = 20\n[lattice
 
 
 def test_report_of_a_two_store_wing(tmp_path):
-    """Small sizes, few cases: every figure and table but the bifurcation diagram, which says why it is left out
-    (the harmonic balance carries one freeplay spring); the tables hold the result objects' numbers."""
+    """Small sizes, few cases: every figure and table, the bifurcation diagram with both stores' springs (4
+    harmonics, up to 1.05 U_f: its cost, three branches); the tables hold the result objects' numbers."""
     from wingstore import WingStore
     from wingstore.report.case import case_report
 
     case = tmp_path / "two.toml"
     case.write_text(SMALL + "[[store]]\nspan_fraction = 0.29\n[[store]]\nspan_fraction = 0.55\nname = \"outer\"\n")
-    rep = case_report(case, tmp_path / "rep", speed_ratios=(0.9, 1.2), gap_ratios=(0.0, 0.5), duration=2.0,
-                      stations=2)
+    rep = case_report(case, tmp_path / "rep", speed_ratios=(0.9, 1.05), gap_ratios=(0.0, 0.5), duration=2.0,
+                      stations=2, harmonics=4)
     for f in ("modes.png", "frequencies.csv", "vg.png", "flutter.json", "boundary.png", "boundary.csv",
-              "amplitude.png", "lco.csv", "history.png", "index.md"):
+              "amplitude.png", "lco.csv", "history.png", "bifurcation.png", "index.md"):
         assert f in rep.files and (tmp_path / "rep" / f).stat().st_size > 0
-    assert "bifurcation.png" not in rep.files and any("one store's freeplay spring" in n for n in rep.notes)
     uf = WingStore.from_case(case).flutter().speed_m_s
     assert json.loads((tmp_path / "rep" / "flutter.json").read_text())["flutter_speed_m_s"] == pytest.approx(uf)
     rows = list(csv.DictReader((tmp_path / "rep" / "lco.csv").open()))
     assert len(rows) == 4 and {float(r["gap_ratio"]) for r in rows} == {0.0, 0.5} and "beta_rms_outer_deg" in rows[0]
-    assert "Left out" in (tmp_path / "rep" / "index.md").read_text()
 
 
 @pytest.mark.slow
