@@ -58,8 +58,8 @@ def test_store_of_zero_mass_body_and_spring_leaves_the_branch_unchanged():
     with their Floquet multipliers): the same onset, points, amplitudes, frequencies, grazing and stability to
     round-off (1e-9: the two balances differ only by the ghost's decoupled rows, eliminated by a larger bordered
     solve; measured 6e-12), the ghost's pitch identically 0, and every multiplier of the single store among the
-    two-store ones (1e-7, measured 2e-10; the ghost adds its free rotation's |ρ| = 1 pair).  Its pitch is held by nothing, so its
-    mean is pinned at 0 (``branches.problem.free_dofs``; the balance's DC row of it reads 0 = 0 otherwise)."""
+    two-store ones (1e-7, measured 2e-10; the ghost adds its free rotation's |ρ| = 1 pair).  Its pitch is held
+    by nothing, so its mean is pinned at 0 (``branches.problem.free_dofs``; the balance's DC row of it reads 0 = 0 otherwise)."""
     one, ghost = _model(SMALL), _model(SMALL.with_stores([SMALL.store, GHOST]))
     kw = dict(plate_nonlinearity=True, max_points=10, starts=("engaged",), n_multipliers=12)
     a = lco_branches(one, 0.5, (20.0, 34.0), 4, **kw)
@@ -190,8 +190,9 @@ def test_onset_of_every_side_combination_is_the_flutter_speed_of_its_engaged_spr
     map and taken from the force's Jacobian) must be the linear flutter speed of the system with the engaged
     springs in K — for (+,+) and (+,-) ``flutter.flutter_speed`` of the full model (1e-6 relative: its Brent
     tolerance 1e-5 m/s; measured 1.4e-9), for (+,0), (0,+) and (0,0) the oscillatory onset of the linear map of the
-    model whose free stores have no spring (1e-8: both Brent to 1e-10; measured 2e-14).  The stores undamped here: a store's
-    modal damping scales with its spring, so removing the spring would change the system by more than the spring."""
+    model whose free stores have no spring (1e-8: both Brent to 1e-10; measured 2e-14).  The stores undamped
+    here: a store's modal damping scales with its spring, so removing the spring would change more than the
+    spring."""
     from wingstore.analysis.flutter import flutter_speed
 
     cfg = dataclasses.replace(TWO, damping=Damping(plate_ratio=0.02))  # no store damping: it scales with the spring
@@ -202,7 +203,8 @@ def test_onset_of_every_side_combination_is_the_flutter_speed_of_its_engaged_spr
     uf = flutter_speed(two)
     for sides in ((1, 1), (1, -1)):
         o = onset(p, sides=sides)
-        assert o.sides == sides and abs(o.speed / uf.speed - 1) < 1e-6 and abs(o.frequency_hz / uf.frequency_hz - 1) < 1e-5
+        assert o.sides == sides and abs(o.speed / uf.speed - 1) < 1e-6
+        assert abs(o.frequency_hz / uf.frequency_hz - 1) < 1e-5
     for sides in ((1, 0), (0, 1), (0, 0)):
         o = onset(p, sides=sides)
         stores = [s if sg else dataclasses.replace(s, spring=0.0) for s, sg in zip(cfg.stores, sides)]
@@ -271,7 +273,8 @@ def test_basins_axis_is_any_stores_pitch(two):
     from wingstore.analysis.simulate import simulate
 
     p = wing_problem(two, 0.5, True)
-    rests = [np.degrees(x[5]) for s in ((1, 1), (1, -1), (-1, 1), (-1, -1)) if (x := rest_point(p, 15.0, s)) is not None]
+    rests = [np.degrees(x[5]) for s in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+             if (x := rest_point(p, 15.0, s)) is not None]
     hist = simulate([Case(store_span=0.68, speed=15.0, gap_ratio=0.5, ic=InitialCondition(store_betas_deg=(0.0, b)))
                      for b in (-1.5, 1.5)], config=TWO, duration=6.0, integrator=Integrator(record_every=2))
     direct = [float(np.asarray(b, float)[1, b.shape[1] // 2:].mean()) for b in hist.betas_deg]
@@ -320,6 +323,7 @@ def test_cli_branches_and_basins_on_a_two_store_case_file(tmp_path):
     out = json.loads(r.stdout)
     assert out["branches"] and out["branches"][0]["start"] == "engaged" and out["onset_speed_m_s"] > 26
     assert any(s is not None for s in out["branches"][0]["stable"])
+    assert len(out["branches"][0]["beta_rms_outer_deg"]) == len(out["branches"][0]["speed_m_s"])
     import xarray as xr
 
     with xr.open_dataset(tmp_path / "b.nc") as ds:

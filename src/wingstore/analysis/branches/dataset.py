@@ -398,7 +398,8 @@ def branches_to_dict(ds) -> dict:
     for i in range(ds.sizes.get("branch", 0)):
         n = int(ds["n_points"][i])
         d = {"start": str(ds["branch_start"].values[i]), "stop_reason": str(ds["stop_reason"].values[i])}
-        for k in ("speed_m_s", "w_tip_rms_over_h", "beta_rms_deg", "frequency_hz"):
+        more = [k for k in ds.data_vars if k.startswith("beta_rms_") and k != "beta_rms_deg"]  # further stores
+        for k in ("speed_m_s", "w_tip_rms_over_h", "beta_rms_deg", "frequency_hz", *more):
             d[k] = [float(v) for v in ds[k].values[i, :n]]
         computed = ds["n_unstable"].values[i, :n] >= 0
         d["stable"] = [bool(s) if c else None for s, c in zip(ds["stable"].values[i, :n], computed)]

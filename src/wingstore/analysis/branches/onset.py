@@ -250,7 +250,8 @@ def onset(problem: BranchProblem, about: str = "engaged", speed_range=(2.0, 60.0
             break
         prev = U
     else:
-        return Onset(about=name, speed=None, frequency_hz=None, sides=sides, message=f"no onset between {lo:g} and {hi:g} m/s")
+        return Onset(about=name, speed=None, frequency_hz=None, sides=sides,
+                     message=f"no onset between {lo:g} and {hi:g} m/s")
     u_tol = brentq(lambda s: sigma(s) - growth_tol, prev, U, xtol=1e-6)
     xi, J = lin(u_tol)
     z, _, dt = _tangent_roots(problem, u_tol, J)
