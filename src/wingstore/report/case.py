@@ -7,12 +7,11 @@ What makes sense for any wing, each drawn by the result object's own ``.plot`` (
 * ``boundary.png``, ``boundary.csv`` — the flutter speed over the (first) store's span station;
 * ``amplitude.png``, ``lco.csv`` — the LCO amplitude against U/U_f, one line per gap (short records, I.C.1);
 * ``history.png`` — one record (its history, spectrum and phase plane);
-* ``bifurcation.png`` — the LCO branches with their stability (one store only: the harmonic balance carries
-  one freeplay spring);
+* ``bifurcation.png`` — the LCO branches with their stability (every store's freeplay spring);
 * ``index.md`` — what was made, the settings, and why anything was left out.
 
 Small and fast by default (a few speeds and gaps, 4 s records, 5 stations, 8 harmonics); a study that cannot
-run for this wing (no store, several stores for the bifurcation diagram, no flutter in the speed range) is left
+run for this wing (no store, no flutter in the speed range) is left
 out with its one-line reason in ``index.md``.
 """
 
