@@ -19,8 +19,11 @@ What is done (:func:`seeded_branches`)
    period-doubled orbits are recognised with their own period), ``transient``
    (the peak-to-trough heights follow a linear trend — R² > 0.8 — that changes
    them by more than 1.5 :data:`PERIODIC_TOL` over the window: not settled), ``diverged``, or ``aperiodic``.
-2. *Seed.*  From the state at the end of a periodic record the same map is marched
-   for :data:`FIT_PERIODS` periods, one step per sample; the period is that of the
+2. *Seed.*  The last :data:`FIT_PERIODS` periods of a periodic record, one step per
+   sample (the wing's march records every displacement: ``simulate(...,
+   record_modes=True)``; a record without them is marched on from its final state by
+   the same map), read back in time from the record's final state, so that the
+   harmonics have the phase of that state; the period is that of the
    record's returns, refined by least squares: the displacement samples ξⁿ are
    fitted by Ξ_0 + 2 Re Σ_{k≤H} Ξ_k e^{iknθ}, θ = ωΔt, and ω is the minimiser of the
    fit's residual within ±2 % (the harmonics of the record are these Fourier
