@@ -45,7 +45,7 @@ from wingstore import paper
 from wingstore.analysis.flutter import flutter_speed
 from wingstore.analysis.lco import jump, lco_metrics, transition_speed
 from wingstore.analysis.simulate import simulate
-from wingstore.config import INPLANE_BASES, Case, ModelConfig, Sweep
+from wingstore.config import INPLANE_BASES, Case, InitialCondition, ModelConfig, Sweep
 from wingstore.model import build_model, build_wing, plate_force
 from wingstore.reproduce import beta0_study, experiment_spectrum_study, rest_angle_study
 from wingstore.structure.vonkarman import truncation_family
@@ -77,7 +77,7 @@ def flutter_speeds(cfg: ModelConfig, spans) -> dict:
 def lco_study(cfg: ModelConfig, uf: dict, duration: float) -> dict:
     """The LCO at y_s/c = 0.68, U/Uf = 1.22, I.C.1 for the gaps of Fig. 16b."""
     gaps = tuple(paper.LCO_FREQUENCY_068_AT_122)
-    cases = [Case(store_span=LCO_SPAN, speed=LCO_RATIO * uf[LCO_SPAN], gap_ratio=d, ic=paper.initial_condition(1))
+    cases = [Case(store_span=LCO_SPAN, speed=LCO_RATIO * uf[LCO_SPAN], gap_ratio=d, ic=InitialCondition.paper(1))
              for d in gaps]
     met = lco_metrics(simulate(cases, config=cfg, duration=duration))
     return {d: {"frequency_hz": float(met.frequency_hz[k]), "w_tip_rms_over_h": float(met.w_tip_rms_over_h[k])}
@@ -88,7 +88,7 @@ def grid_study(cfg: ModelConfig, uf: dict, duration: float) -> dict:
     """Up/Uf (every span of the paper's table, every gap) and the jumps at 0.68 on the full sweep's U/Uf grid."""
     ratios = np.array([r for r in Sweep().speed_ratios if r >= 0.95])
     spans = tuple(paper.UP_OVER_UF)
-    cases = [Case(store_span=s, speed=float(r) * uf[s], gap_ratio=d, ic=paper.initial_condition(1))
+    cases = [Case(store_span=s, speed=float(r) * uf[s], gap_ratio=d, ic=InitialCondition.paper(1))
              for s in spans for d in paper.GAPS for r in ratios]
     amp = lco_metrics(simulate(cases, config=cfg, duration=duration)).w_tip_rms_over_h
     amp = amp.reshape(len(spans), len(paper.GAPS), ratios.size)

@@ -53,7 +53,6 @@ from wingstore.analysis.flutter import flutter_speed
 from wingstore.analysis.simulate import _groups, _problem, simulate, simulate_reference
 from wingstore.config import Case, InitialCondition, Integrator, ModelConfig
 from wingstore.model import build_model
-from wingstore.paper import initial_condition
 
 
 def gemm_gflops(n: int = 2000, reps: int = 3) -> tuple[list[float], int]:
@@ -188,7 +187,8 @@ def paper_study(duration: float):
         for ratio in np.linspace(0.5, 1.5, 30):
             for d in (0.0, 0.5, 1.0, 1.5, 2.0):
                 for ic in (1, 2, 3):
-                    cases.append(Case(store_span=s, speed=float(ratio * uf), gap_ratio=d, ic=initial_condition(ic)))
+                    cases.append(Case(store_span=s, speed=float(ratio * uf), gap_ratio=d,
+                                      ic=InitialCondition.paper(ic)))
     it = Integrator(record_every=2)
     t = time.perf_counter()
     total_steps = total_flops = 0.0
@@ -284,8 +284,8 @@ def main() -> None:
     t0 = time.perf_counter()
     n_ref, ref_steps = 3, 0
     for _ in range(n_ref):
-        ref_steps += len(simulate_reference(Case(store_span=0.68, speed=25.0, gap_ratio=0.5, ic=initial_condition(1)),
-                                            args.steps_duration)) - 1
+        case = Case(store_span=0.68, speed=25.0, gap_ratio=0.5, ic=InitialCondition.paper(1))
+        ref_steps += len(simulate_reference(case, args.steps_duration)) - 1
     res["reference_case_steps_per_s"] = ref_steps / (time.perf_counter() - t0)
     res["stages_batch1000"] = stage_split(batch_cases(1000), cfg, args.steps_duration)
     res["speedup_vs_loop_batch1000"] = res["engine_case_steps_per_s_batch1000"] / res["reference_case_steps_per_s"]

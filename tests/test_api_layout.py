@@ -37,13 +37,13 @@ def _imports(path: Path, top_level_only: bool):
 
 
 def test_paper_imports_nothing_from_config():
-    """paper.py is plain data: no import of the package at module level, and inside a function only the deprecated
-    shim ``initial_condition`` reaches config."""
+    """paper.py is plain data: no import of the package, at module level or inside a function (the deprecated
+    ``initial_condition`` and ``INITIAL_CONDITIONS`` are set on it by ``wingstore.config.compat``)."""
     imports = _imports(PKG / "paper.py", top_level_only=False)
     top = [mod for mod, _, func in imports if func is None and mod != "__future__"]
     assert not top, f"module-level imports in paper.py: {top}"
-    reaching = {func for mod, _, func in imports if mod is not None and mod.lstrip(".").startswith("config")}
-    assert reaching <= {"initial_condition"}, reaching
+    inside = [(mod, func) for mod, _, func in imports if func is not None]
+    assert not inside, f"imports inside functions of paper.py: {inside}"
 
 
 def test_the_sweep_defaults_are_the_papers_study_points():
@@ -61,8 +61,10 @@ def test_the_papers_initial_conditions_are_built_by_config():
     ic2 = InitialCondition.paper(2)
     assert (ic2.beta_deg, ic2.tip_over_h, ic2.name) == (0.5, 0.0, "IC2")  # section IV.B.3: beta(0) = 0.5 deg
     assert InitialCondition.paper(1).tip_over_h == 0.001
-    assert paper.initial_condition(3) == InitialCondition.paper(3)  # the deprecated shim
-    assert paper.INITIAL_CONDITIONS[1] == InitialCondition.paper(1)
+    with pytest.warns(DeprecationWarning, match=r"InitialCondition\.paper\(n\)"):
+        assert paper.initial_condition(3) == InitialCondition.paper(3)  # the deprecated shim
+    with pytest.warns(DeprecationWarning, match=r"INITIAL_CONDITIONS is deprecated"):
+        assert paper.INITIAL_CONDITIONS[1] == InitialCondition.paper(1)
     for bad in (0, 4, True, "1"):
         with pytest.raises(ConfigError, match=r"^ic: "):
             InitialCondition.paper(bad)

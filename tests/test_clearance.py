@@ -249,14 +249,12 @@ def test_crossing_of_a_known_distribution():
 
 def test_empty_uncertain_runs_the_deterministic_case(tmp_path, caplog):
     """No [uncertain]: one run per speed — the file's case (I.C.1 by default, gap 0.5) — and it says so."""
-    from wingstore.paper import initial_condition
-
     text = (HEAD + "[freeplay]\ngap_ratio = 0.5\n[clearance]\nspeeds = [22.0]\nlimits = { beta_rms_deg = 0.1 }\n"
             "samples = 64\nduration = 2.0\n")
     res = run_clearance(loads_clearance(text), tmp_path / "out", figures=False)
     assert res["deterministic"] and res["n_samples"] == 1 and "deterministic" in res["note"]
     assert "deterministic" in caplog.text
-    case = Case(store_span=SPAN, speed=22.0, gap_ratio=0.5, ic=initial_condition(1))
+    case = Case(store_span=SPAN, speed=22.0, gap_ratio=0.5, ic=InitialCondition.paper(1))
     ref = lco_metrics(simulate([case], config=CFG, integrator=LINEAR, duration=2.0))
     assert res.dataset["beta_rms_deg"].values[0, 0] == ref.beta_rms_deg[0]
     assert res["limits"]["beta_rms_deg"]["probability"][0] == float(ref.beta_rms_deg[0] > 0.1)

@@ -12,23 +12,13 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "wingstore"
 #: most lines of one module: ~600 lines is what a reader takes in as one piece; 650 leaves room for a docstring
 MAX_LINES = 650
 
-#: modules still over MAX_LINES, each split by its own piece of work (remove a line when its module is split;
-#: cli.py and nastran/deck.py, at 601 and 609 lines, are already under the limit)
+#: modules still over MAX_LINES, each split by its own piece of work (remove a line when its module is split)
 LONG_MODULES = {
-    "config.py",  # the configuration dataclasses
-    "casefile.py",  # the case-file reader
     "reproduce.py",  # the paper's reproduction
 }
 
 #: import cycles still present (sorted module names of one strongly connected set), each owned elsewhere
-KNOWN_CYCLES = {
-    # config imports sizes (the size estimates of its checks); sizes builds lattices and plates for them; config
-    # takes the paper's study points from paper, whose deprecated initial_condition shim imports config lazily
-    ("wingstore.aero.lattice", "wingstore.aero.rom", "wingstore.config", "wingstore.geometry", "wingstore.paper",
-     "wingstore.sizes", "wingstore.structure.plate"),
-    # the bulk-data reader hands its cards to the deck interpreter, which reads cards
-    ("wingstore.nastran.bdf", "wingstore.nastran.deck"),
-}
+KNOWN_CYCLES: set = set()
 
 
 def _modules(root: Path) -> dict:

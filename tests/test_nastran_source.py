@@ -123,12 +123,11 @@ def test_the_same_freeplay_lco_on_the_exported_modes(native, tmp_path):
     """simulate on [structure] source (the plate's nonlinear force off: it needs the plate's own modes) against the
     native model with the same settings, at one freeplay point (U = 17 m/s, d = 0.5, I.C. 1, 1 s): the records agree
     to 1e-6 of their range (the modes agree to the NetCDF's float64; the march amplifies round-off a little)."""
-    from wingstore import paper
     from wingstore.analysis.simulate import simulate
-    from wingstore.config import Case, Integrator
+    from wingstore.config import Case, InitialCondition, Integrator
 
     nc = write_modal(plate_aircraft(native), tmp_path / "plate.nc")
-    cases = [Case(store_span=0.29, speed=17.0, gap_ratio=0.5, ic=paper.initial_condition(1))]
+    cases = [Case(store_span=0.29, speed=17.0, gap_ratio=0.5, ic=InitialCondition.paper(1))]
     it = Integrator(plate_nonlinearity=False)
     a = simulate(cases, config=native.config, integrator=it, duration=1.0)
     b = simulate(cases, config=native.config, integrator=it, duration=1.0,

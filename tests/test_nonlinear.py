@@ -9,7 +9,6 @@ from wingstore.analysis.flutter import flutter_speed
 from wingstore.analysis.lco import dominant_frequency, lco_metrics
 from wingstore.analysis.simulate import simulate, simulate_reference
 from wingstore.config import Air, Case, Freeplay, InitialCondition, Integrator, ModelConfig
-from wingstore.paper import initial_condition as paper_ic
 from wingstore.coupling import structural_matrices
 from wingstore.model import build_model
 from wingstore.nonlinear import FreeplayLaw, forces_of
@@ -50,7 +49,7 @@ def test_batched_engine_equals_reference_loop():
     included), a supercritical LCO where Newton steps occur, and divergence stops at the same step.  Records of
     0.5 s (the LCO case's first Newton step comes before 0.5 s) and 1 s for the divergence (it stops at 0.39 s):
     the plain loop's cost is its length, and longer records check nothing more."""
-    cases = [Case(store_span=s, speed=U, gap_ratio=d, ic=paper_ic(i)) for s, U, d, i in
+    cases = [Case(store_span=s, speed=U, gap_ratio=d, ic=InitialCondition.paper(i)) for s, U, d, i in
              [(0.29, 15.0, 0.5, 2), (0.29, 15.0, 1.0, 1), (0.29, 21.0, 0.0, 1), (0.29, 21.0, 2.0, 3),
               (0.68, 31.0, 0.5, 1), (0.68, 31.0, 2.0, 3), (0.68, 20.0, 0.0, 1)]]
     for cfg in (ModelConfig(), ModelConfig.preset("converged"), ModelConfig.preset("large-deflection")):
@@ -62,7 +61,8 @@ def test_batched_engine_equals_reference_loop():
             assert np.allclose(hist.tip_over_h[k], ref, rtol=0, atol=1e-6 * np.abs(ref).max())
     # divergence (no plate nonlinearity above flutter) is stopped at the same step by both
     it = Integrator(plate_nonlinearity=False, newton_tol=1e-12)
-    div = [Case(store_span=0.29, speed=40.0, ic=paper_ic(1)), Case(store_span=0.29, speed=12.0, ic=paper_ic(1))]
+    div = [Case(store_span=0.29, speed=40.0, ic=InitialCondition.paper(1)),
+           Case(store_span=0.29, speed=12.0, ic=InitialCondition.paper(1))]
     a = simulate(div, integrator=it, duration=1.0)
     assert a.status == ["diverged", "ok"]
     for k, c in enumerate(div):
@@ -75,7 +75,7 @@ def test_default_solve_tolerance_is_converged():
     """The default stopping rule (force change <= 1e-6 of its scale, then Newton) changes the LCO metrics of a
     10 s record by less than 1e-3 against the step solved to round-off (measured ~1e-5): the solve error is
     far below the scheme's own O(Δt²) error (frequency warping (ωΔt)²/12 ≈ 3e-5 at 9 Hz, 1 ms)."""
-    cases = [Case(store_span=0.68, speed=1.22 * 25.65, gap_ratio=d, ic=paper_ic(1)) for d in (0.0, 0.5)]
+    cases = [Case(store_span=0.68, speed=1.22 * 25.65, gap_ratio=d, ic=InitialCondition.paper(1)) for d in (0.0, 0.5)]
     cfg = ModelConfig.preset("converged")
     a = lco_metrics(simulate(cases, config=cfg, duration=10.0))
     b = lco_metrics(simulate(cases, config=cfg, integrator=TIGHT, duration=10.0))
@@ -117,7 +117,7 @@ def test_energy_conserved_without_air_and_damping(name):
 
 def test_no_freeplay_decays_below_and_lco_above_flutter(uf029):
     uf, ff = uf029.speed, uf029.frequency_hz
-    cases = [Case(store_span=0.29, speed=r * uf, gap_ratio=0.0, ic=paper_ic(1)) for r in (0.8, 1.15)]
+    cases = [Case(store_span=0.29, speed=r * uf, gap_ratio=0.0, ic=InitialCondition.paper(1)) for r in (0.8, 1.15)]
     met = lco_metrics(simulate(cases, duration=8.0))
     assert met.classification[0] == "decayed"
     assert met.w_tip_rms_over_h[0] < 1e-4
@@ -130,7 +130,8 @@ def test_no_freeplay_decays_below_and_lco_above_flutter(uf029):
 def test_store_rests_near_gap_edge(uf029, ratio):
     """d = 0.5 at y/c = 0.29, I.C.1: inside the gap the Munk moment is unopposed, so the store drifts
     to a gap edge and vibrates about a rest point near ±δ/e2 = 0.42° (paper: 0.428°); 15 %."""
-    hist = simulate([Case(store_span=0.29, speed=ratio * uf029.speed, gap_ratio=0.5, ic=paper_ic(1))], duration=8.0)
+    hist = simulate([Case(store_span=0.29, speed=ratio * uf029.speed, gap_ratio=0.5, ic=InitialCondition.paper(1))],
+                    duration=8.0)
     met = lco_metrics(hist)
     rest = np.degrees(0.5 * H / 0.1)
     assert abs(abs(met.beta_mean_deg[0]) / rest - 1) < 0.15
@@ -144,7 +145,7 @@ def test_paper_model_lco_is_a_few_h_and_the_converged_one_far_larger(model_068):
     for name, model in (("paper", model_068), ("converged", build_model(ModelConfig.preset("converged")
                                                                         .with_store_span(0.68)))):
         uf = flutter_speed(model).speed
-        hist = simulate([Case(store_span=0.68, speed=1.22 * uf, gap_ratio=0.5, ic=paper_ic(1))],
+        hist = simulate([Case(store_span=0.68, speed=1.22 * uf, gap_ratio=0.5, ic=InitialCondition.paper(1))],
                         config=model.config, duration=10.0)
         assert hist.model == name
         rms[name] = float(lco_metrics(hist).w_tip_rms_over_h[0])
@@ -153,7 +154,7 @@ def test_paper_model_lco_is_a_few_h_and_the_converged_one_far_larger(model_068):
 
 
 def test_divergence_is_a_status_not_nan():
-    hist = simulate([Case(store_span=0.29, speed=40.0, ic=paper_ic(1))], duration=3.0,
+    hist = simulate([Case(store_span=0.29, speed=40.0, ic=InitialCondition.paper(1))], duration=3.0,
                     integrator=Integrator(plate_nonlinearity=False))
     assert hist.status[0] == "diverged"
     assert np.all(np.isfinite(hist.tip_over_h[0]))
@@ -242,7 +243,7 @@ def test_lco_under_lattice_refinement(kms):
         base = ModelConfig.preset("converged")
         cfg = dataclasses.replace(base, lattice=dataclasses.replace(base.lattice, km=km))
         uf = flutter_speed(build_model(cfg.with_store_span(0.68))).speed
-        cases = [Case(store_span=0.68, speed=1.1 * uf, gap_ratio=d, ic=paper_ic(1)) for d in (0.0, 0.5)]
+        cases = [Case(store_span=0.68, speed=1.1 * uf, gap_ratio=d, ic=InitialCondition.paper(1)) for d in (0.0, 0.5)]
         out[km] = lco_metrics(simulate(cases, config=cfg, duration=10.0))
     a, b = out[kms[0]], out[kms[1]]
     assert a.classification == b.classification == ["periodic", "periodic"]

@@ -5,19 +5,18 @@ import pytest
 
 from wingstore.analysis.scheme import MidpointStep, march
 from wingstore.analysis.simulate import _force_scale, simulate, simulate_reference
-from wingstore.config import Case, Integrator, ModelConfig
+from wingstore.config import Case, InitialCondition, Integrator, ModelConfig
 from wingstore.coupling import discrete_system
 from wingstore.model import build_model
 from wingstore.nonlinear import forces_of
-from wingstore.paper import initial_condition as paper_ic
 
 DURATION = 0.3  #: s: 367 steps at 31 m/s
 
 #: at y_s/c = 0.68 and 31 m/s (above the linear flutter speed): I.C.2 with δ = 2h moves the spring deflection
 #: x_s = aᵀξ through both gap edges (contact made and lost, Newton steps included); I.C.1 with δ = h/2 stays
 #: inside the gap (no contact: only the plate's force acts)
-CONTACT = Case(store_span=0.68, speed=31.0, gap_ratio=2.0, ic=paper_ic(2))
-NO_CONTACT = Case(store_span=0.68, speed=31.0, gap_ratio=0.5, ic=paper_ic(1))
+CONTACT = Case(store_span=0.68, speed=31.0, gap_ratio=2.0, ic=InitialCondition.paper(2))
+NO_CONTACT = Case(store_span=0.68, speed=31.0, gap_ratio=0.5, ic=InitialCondition.paper(1))
 
 
 def _spring_deflection_over_gap(cfg, case, X):

@@ -18,9 +18,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from wingstore import paper
 from wingstore.casefile import CaseFileError, loads_study, read_study, resolve_inputs, used_keys
-from wingstore.config import Integrator, ModelConfig, Sweep
+from wingstore.config import InitialCondition, Integrator, ModelConfig, Sweep
 
 
 def run_cli(*args, capsys=None):
@@ -132,7 +131,7 @@ def test_every_key_is_honoured_or_refused(label):
     if command in ("simulate", "basins"):
         assert inputs.speed == 21.0 and inputs.duration == 0.5 and inputs.gap_ratio == 0.7
     if command == "simulate":
-        assert inputs.ic == paper.initial_condition(2)
+        assert inputs.ic == InitialCondition.paper(2)
     # the keys FULL cannot hold together
     for (t, k), v in ALONE.items():
         text = _alone_text(t, k, v)

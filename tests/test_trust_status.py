@@ -173,7 +173,7 @@ def test_the_lattice_and_mesh_refusals_are_estimates():
 
 def _measure(kind, *args):
     code = ("import json, resource, sys, time\n"
-            "from wingstore.sizes import measure_build\n"
+            "from wingstore.buildcost import measure_build\n"
             "print(json.dumps(measure_build(sys.argv[1], *map(int, sys.argv[2:]))))\n")
     r = subprocess.run([sys.executable, "-c", code, kind, *map(str, args)], capture_output=True, text=True,
                        check=True, timeout=900)

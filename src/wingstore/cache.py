@@ -62,7 +62,7 @@ FORMAT = "wingstore-cache"
 FORMAT_VERSION = 1
 SUFFIX = ".npz"
 
-#: the classes an entry may hold (besides the configuration dataclasses of ``wingstore.config``)
+#: the classes an entry may hold (besides the configuration dataclasses, ``wingstore.config.configuration_class``)
 CLASSES = (
     "wingstore.model:WingModel",
     "wingstore.structure.plate:PlateModes",
@@ -133,10 +133,7 @@ def _class(name: str) -> type | None:
 
     if name in _MODULES:
         return getattr(importlib.import_module(_MODULES[name]), name)
-    cls = getattr(config, name, None)
-    if isinstance(cls, type) and dataclasses.is_dataclass(cls) and cls.__module__ == config.__name__:
-        return cls
-    return None
+    return config.configuration_class(name)  # a class registered by wingstore.config.configuration, or None
 
 
 @functools.lru_cache(maxsize=None)

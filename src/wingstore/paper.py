@@ -10,8 +10,8 @@ equality, and so that they are written once: the defaults of ``config.Sweep`` an
 the report's figures take them from here.
 
 This module is plain data at the bottom of the package's imports: it imports nothing
-of the package at module level (``wingstore.config`` builds its
-:class:`~wingstore.config.InitialCondition` objects from :data:`INITIAL_CONDITION_VALUES`).
+of the package (``wingstore.config`` builds its :class:`~wingstore.config.InitialCondition`
+objects from :data:`INITIAL_CONDITION_VALUES`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ __all__ = [
     "PLATE_FREQUENCIES_HZ", "STORE_PITCH_FREQUENCY_HZ", "FLUTTER_SPEED", "FLUTTER_SPEED_EXPERIMENT",
     "SPAN_OF_MIN_FLUTTER_SPEED", "SPAN_OF_MAX_FLUTTER_SPEED", "REST_ANGLE_DEG", "UP_OVER_UF", "GAPS",
     "JUMP_SPEED_RATIO_068", "LCO_FREQUENCY_068_AT_122", "BETA0_JUMP_DEG", "EXPERIMENT_LCO", "STORE_SPANS",
-    "SPEED_RATIOS", "RECORD_LENGTH_S", "INITIAL_CONDITION_VALUES", "INITIAL_CONDITIONS", "initial_condition",
+    "SPEED_RATIOS", "RECORD_LENGTH_S", "INITIAL_CONDITION_VALUES",
     "HISTORY_FIGURES", "EXPERIMENT_FIGURES", "AMPLITUDE_FIGURES", "INITIAL_CONDITION_FIGURES",
     "ACCELERATION_FIGURES", "EXPERIMENT_STORE_SPAN", "BETA0_STUDY", "REST_ANGLE_STUDY",
 ]
@@ -76,31 +76,9 @@ INITIAL_CONDITION_VALUES = {
 }
 
 
-def initial_condition(number: int):
-    """The paper's I.C.1 (w_tip/h = 0.001), I.C.2 (β = 0.5°) or I.C.3 (β = 1.0°).
-
-    Deprecated (kept for one release): use :meth:`wingstore.config.InitialCondition.paper`.
-    This module holds the values only; the object comes from the configuration classes.
-
-    Parameters
-    ----------
-    number : int
-        1, 2 or 3.
-
-    Returns
-    -------
-    wingstore.config.InitialCondition
-    """
-    from .config import InitialCondition  # deprecated shim: the one place this module reaches config
-
-    return InitialCondition.paper(number)
-
-
-def __getattr__(name: str):
-    """``INITIAL_CONDITIONS`` (deprecated): ``{n: InitialCondition.paper(n)}`` for the paper's three."""
-    if name == "INITIAL_CONDITIONS":
-        return {n: initial_condition(n) for n in INITIAL_CONDITION_VALUES}
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+# The deprecated spellings ``initial_condition(n)`` and ``INITIAL_CONDITIONS`` (``docs/conventions.md``) build
+# configuration objects, which this module must not import: ``wingstore.config.compat`` defines them and sets them
+# on this module when the configuration package is imported (importing any part of wingstore does that first).
 
 
 #: (figure, store span, U/Uf, gaps) of the paper's time-history figures (all I.C.1)

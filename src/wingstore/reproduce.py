@@ -47,7 +47,7 @@ import numpy as np
 import xarray as xr
 
 from . import paper
-from .config import ModelConfig, Study, Sweep
+from .config import InitialCondition, ModelConfig, Study, Sweep
 from .io.files import atomic_write_text, check_writable
 from .io.results import (histories_dataset, jsonable, mode_shapes_dataset, provenance, table_dataset, vg_dataset,
                          write_dataset)
@@ -277,10 +277,10 @@ def history_cases(uf: dict):
     cases, figs = [], []
     for fig, span, ratio, gaps in paper.HISTORY_FIGURES:
         for d in gaps:
-            cases.append(Case(store_span=span, speed=ratio * uf[span], gap_ratio=d, ic=paper.initial_condition(1)))
+            cases.append(Case(store_span=span, speed=ratio * uf[span], gap_ratio=d, ic=InitialCondition.paper(1)))
             figs.append(fig)
     for fig, span, speed, d, ic in paper.EXPERIMENT_FIGURES:
-        cases.append(Case(store_span=span, speed=speed, gap_ratio=d, ic=paper.initial_condition(ic)))
+        cases.append(Case(store_span=span, speed=speed, gap_ratio=d, ic=InitialCondition.paper(ic)))
         figs.append(fig)
     return cases, np.array(figs)
 
@@ -346,7 +346,7 @@ def experiment_spectrum_study(cfg: ModelConfig, progress: bool = False):
     from .config import Case
 
     e, x = EXPERIMENT_ENSEMBLE, paper.EXPERIMENT_LCO
-    ic = paper.initial_condition(2)
+    ic = InitialCondition.paper(2)
     cases = [Case(store_span=0.68, speed=x["speed_m_s"], gap_ratio=x["gap_ratio"],
                   ic=replace(ic, beta_deg=ic.beta_deg * (1.0 + k * e["spread"]))) for k in range(e["members"])]
     with _bar(100, f"experiment ensemble ({cfg.model_name})", progress) as bar:
@@ -392,7 +392,7 @@ def rest_angle_study(cfg: ModelConfig, uf: dict, duration: float):
     st = paper.REST_ANGLE_STUDY
     gaps = tuple(paper.REST_ANGLE_DEG)
     speed = st["speed_ratio"] * uf[st["store_span"]]
-    cases = [Case(store_span=st["store_span"], speed=speed, gap_ratio=d, ic=paper.initial_condition(st["ic"]))
+    cases = [Case(store_span=st["store_span"], speed=speed, gap_ratio=d, ic=InitialCondition.paper(st["ic"]))
              for d in gaps]
     met = lco_metrics(simulate(cases, config=cfg, duration=duration))
     return table_dataset("gap_ratio", {

@@ -9,12 +9,12 @@ CPU time and the peak memory of each from power laws fitted to measurements, and
 ``wingstore.config.Lattice`` / ``Plate`` refuse a size whose estimate exceeds :data:`MAX_BUILD_SECONDS`
 or :func:`memory_limit`, printing the estimate.
 
-How it was measured (:func:`measure_build`): each size in a fresh process, one BLAS thread (as the
-model is built, ``wingstore.threads``), after a warm-up build of a tiny size; CPU time of the process
-(``time.process_time``, insensitive to other processes' share of the cores) and the increase of its
-peak resident set over the warm-up's (processes started from a shell; :func:`measure_build` resets the
-peak after the warm-up, since after ``exec`` ``ru_maxrss`` starts at the parent's size).  Machine: 2-core x86-64 VM shared with other
-jobs, NumPy/SciPy with OpenBLAS.  The measured points are tabled in ``docs/validation.md``
+How it was measured (``wingstore.buildcost.measure_build``): each size in a fresh process, one BLAS
+thread (as the model is built, ``wingstore.threads``), after a warm-up build of a tiny size; CPU time of
+the process (``time.process_time``, insensitive to other processes' share of the cores) and the increase
+of its peak resident set over the warm-up's (processes started from a shell; the peak is reset after the
+warm-up, since after ``exec`` ``ru_maxrss`` starts at the parent's size).  Machine: 2-core x86-64 VM
+shared with other jobs, NumPy/SciPy with OpenBLAS.  The measured points are tabled in ``docs/validation.md``
 (reliability: the cost model); the fits:
 
 * lattice: time t = 5.16e-9 n^3.197 s (an O(n³) eigensolver whose rate falls a little as the matrices
@@ -24,6 +24,8 @@ jobs, NumPy/SciPy with OpenBLAS.  The measured points are tabled in ``docs/valid
   little faster); every point within 7 %.
 
 Other machines differ in speed (the time estimate is the measuring machine's CPU time), much less in memory.
+
+This module builds nothing and imports nothing of the package, so that the configuration's own checks can use it.
 """
 
 from __future__ import annotations
@@ -31,8 +33,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-__all__ = ["Estimate", "lattice_estimate", "plate_estimate", "memory_limit", "MAX_BUILD_SECONDS",
-           "measure_build"]
+__all__ = ["Estimate", "lattice_estimate", "plate_estimate", "memory_limit", "MAX_BUILD_SECONDS"]
 
 #: most CPU time [s] one build may be estimated to take.  A build is disk-cached after its first use, but
 #: one of more than an hour is almost certainly a mistake (the paper's lattice and plate take seconds),
@@ -97,65 +98,3 @@ def plate_estimate(mesh_divisions: int) -> Estimate:
     """Cost of the plate's modes on the ``mesh_divisions``-division mesh (assembly and eigensolve)."""
     return Estimate(what=f"a {mesh_divisions}-division plate mesh ({mesh_divisions ** 2} triangles)",
                     seconds=_power(PLATE_SECONDS, mesh_divisions), bytes=_power(PLATE_BYTES, mesh_divisions))
-
-
-def measure_build(kind: str, *size: int) -> dict:
-    """Measure one build in this process as the fits were: ``("lattice", km, wake_rows)`` or
-    ``("plate", mesh_divisions)``.  Returns ``cpu_seconds`` and ``peak_bytes`` (the increase of the peak
-    resident set over a warm-up build of a tiny size; run it in a fresh process)."""
-    import resource
-    import time
-
-    from .config import Lattice, Planform, Plate
-    from .threads import one_blas_thread
-
-    def status(key: str) -> int:
-        with open("/proc/self/status") as f:
-            return next(int(line.split()[1]) * 1024 for line in f if line.startswith(key + ":"))
-
-    def reset_peak() -> int:
-        """The resident set now, with the peak reset to it (Linux; elsewhere the peak since the start)."""
-        try:
-            with open("/proc/self/clear_refs", "w") as f:
-                f.write("5")  # resets VmHWM: a process's ru_maxrss starts at its parent's size after exec
-            return status("VmHWM")
-        except OSError:  # pragma: no cover - not Linux
-            return peak()
-
-    def peak() -> int:
-        try:
-            return status("VmHWM")
-        except OSError:  # pragma: no cover - not Linux
-            return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-
-    if kind == "lattice":
-        from .aero.lattice import delta_lattice, vortex_lattice
-        from .aero.rom import lattice_eigen
-
-        def build(km, wake_rows):
-            lat = vortex_lattice(delta_lattice(Planform(), Lattice(km=km, wake_rows=wake_rows)))
-            lattice_eigen(lat)
-            lat.static_rate  # noqa: B018 - the ROM's static solves, part of the wing build
-        warm = (3, 2)
-    elif kind == "plate":
-        from .structure.plate import plate_modes
-
-        def build(n):
-            plate_modes(Planform(), Plate(mesh_divisions=n))
-        warm = (4,)
-    else:
-        raise ValueError(f"kind: 'lattice' or 'plate' (got {kind!r})")
-    with one_blas_thread():
-        build(*warm)
-        base = reset_peak()
-        t = time.process_time()
-        build(*size)
-        t = time.process_time() - t
-    return {"kind": kind, "size": list(size), "cpu_seconds": t, "peak_bytes": peak() - base}
-
-
-if __name__ == "__main__":  # pragma: no cover - the measurement behind the fits, one size per process
-    import json
-    import sys
-
-    print(json.dumps(measure_build(sys.argv[1], *map(int, sys.argv[2:]))))

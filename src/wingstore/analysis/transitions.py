@@ -343,13 +343,12 @@ def seeded_wing_branches(model, gap_ratio: float, speed_range, seed_speeds, harm
 def march_speeds(config, *, store_span: float, gap_ratio: float, ic: int = 1, duration: float = 10.0):
     """The ``march`` callable of :func:`march_path` for the wing: w_tip rms / h (``wingstore.analysis.lco``, the
     sweep's metric) of records from the paper's I.C. ``ic`` at the given speeds [m/s], marched in one batch."""
-    from ..config import Case
-    from ..paper import initial_condition
+    from ..config import Case, InitialCondition
     from .lco import lco_metrics
     from .simulate import simulate
 
     def march(speeds):
-        cases = [Case(store_span=store_span, speed=float(u), gap_ratio=gap_ratio, ic=initial_condition(ic))
+        cases = [Case(store_span=store_span, speed=float(u), gap_ratio=gap_ratio, ic=InitialCondition.paper(ic))
                  for u in speeds]
         return lco_metrics(simulate(cases, config=config, duration=duration)).w_tip_rms_over_h
 

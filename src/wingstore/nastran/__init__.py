@@ -19,6 +19,7 @@ A malformed card, an unsupported card where the import needs it, or a missing IN
 :class:`NastranError` whose message is one line, ``file:line: CARD: reason``.
 """
 
-from .bdf import NastranError, read_bdf
+from .bdf import NastranError
+from .deck import read_bdf
 
 __all__ = ["NastranError", "read_bdf"]

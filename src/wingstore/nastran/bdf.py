@@ -26,7 +26,7 @@ from pathlib import Path
 
 from ..config import ConfigError
 
-__all__ = ["NastranError", "Card", "BulkData", "read_bulk", "read_bdf", "parse_real", "parse_int"]
+__all__ = ["NastranError", "Card", "BulkData", "read_bulk", "parse_real", "parse_int"]
 
 
 class NastranError(ConfigError):
@@ -314,10 +314,3 @@ def _refuse_binary(path: Path, where: str | None = None) -> None:
             f"DISP(PRINT)=ALL, the aerodynamic points with PARAM,OPPHIPA,1) or MSC's HDF5 output (.h5)")
     if path.suffix.lower() in (".h5", ".hdf5"):
         raise NastranError(f"{where}: HDF5: an HDF5 results file is not a deck; give it as the modes file")
-
-
-def read_bdf(path):
-    """Read and interpret a deck: see :func:`wingstore.nastran.deck.interpret`."""
-    from .deck import interpret
-
-    return interpret(read_bulk(path))

@@ -30,10 +30,10 @@ import re
 
 import numpy as np
 
-from .bdf import BulkData, Card
+from .bdf import BulkData, Card, read_bulk
 from .frames import BASIC, Frame, frame_from_points
 
-__all__ = ["Deck", "interpret", "Caero1", "Spline", "Conm2", "Spring", "Flutter"]
+__all__ = ["Deck", "interpret", "read_bdf", "Caero1", "Spline", "Conm2", "Spring", "Flutter"]
 
 # lifting-surface and spline cards that exist in Nastran but are not read: refused where present
 _UNREAD_AERO = {"CAERO2": "slender bodies", "CAERO3": "supersonic panels", "CAERO4": "strip theory",
@@ -527,6 +527,11 @@ def interpret(bulk: BulkData) -> Deck:
                 symxz=symxz, symxy=symxy, conm2=tuple(conm2), springs=springs, flutter=flutter,
                 mkaero=tuple(mk), params=params, case_control=case, sol=sol, files=bulk.files,
                 mass_cards=other_mass + rho_mats, tabdmp1=tabdmp1)
+
+
+def read_bdf(path) -> Deck:
+    """Read a deck (:func:`wingstore.nastran.bdf.read_bulk`) and interpret its cards (:func:`interpret`)."""
+    return interpret(read_bulk(path))
 
 
 def _usage(card: Card, i: int) -> str:

@@ -1,6 +1,6 @@
 """An aircraft imported from Nastran, and its neutral modal NetCDF file.
 
-:func:`import_nastran` joins a deck (:func:`~wingstore.nastran.bdf.read_bdf`) and its modes (an
+:func:`import_nastran` joins a deck (:func:`~wingstore.nastran.deck.read_bdf`) and its modes (an
 F06 with REAL EIGENVECTOR tables): the structural grids with their positions and 6-DOF mode shapes
 in the basic frame, the frequencies, generalised masses and modal damping, every CAERO1 panel
 with its boxes, the splines and the box motions they give, the symmetry and reference values.
@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from .aero import box_layouts
-from .bdf import NastranError, read_bdf
-from .deck import Deck
+from .bdf import NastranError
+from .deck import Deck, read_bdf
 from .f06 import read_modes
 from .splines import box_motion
 

@@ -230,12 +230,12 @@ def _bands(orbits, lyapunov) -> list:
 def wing_lyapunov(model, gap_ratio: float, duration: float, plate_nonlinearity: bool = True):
     """The ``lyapunov`` callable of :func:`seeded_branches` for the wing: the runs marched again with the exponent
     (``simulate(lyapunov=True)``, the same speeds and initial conditions) and classified by ``lco``'s rule."""
-    from ...config import Case, Integrator
-    from ...paper import INITIAL_CONDITIONS
+    from ...config import Case, InitialCondition, Integrator
+    from ...paper import INITIAL_CONDITION_VALUES
     from ..lco import lco_metrics
     from ..simulate import simulate
 
-    ics = {v.name: v for v in INITIAL_CONDITIONS.values()}
+    ics = {v.name: v for v in map(InitialCondition.paper, INITIAL_CONDITION_VALUES)}
     span = float(model.config.store.span_fraction) if model.has_store else None
 
     def run(runs):

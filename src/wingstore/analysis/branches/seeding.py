@@ -180,12 +180,11 @@ def march_wing(model, gap_ratio: float, speeds, ics=(1, 2, 3), duration: float =
                plate_nonlinearity: bool = True, lyapunov: bool = False):
     """March the wing/store ``model`` at ``speeds`` × the paper's initial conditions ``ics`` (the package's
     batched ``simulate``); returns the :class:`MarchedRun` list (and the ``lco`` metrics with ``lyapunov``)."""
-    from ...config import Case, Integrator
-    from ...paper import initial_condition
+    from ...config import Case, InitialCondition, Integrator
     from ..simulate import simulate
 
     span = float(model.config.store.span_fraction) if model.has_store else None
-    cases = [Case(store_span=span, speed=float(U), gap_ratio=gap_ratio, ic=initial_condition(i))
+    cases = [Case(store_span=span, speed=float(U), gap_ratio=gap_ratio, ic=InitialCondition.paper(i))
              for U in speeds for i in ics]
     hist = simulate(cases, config=model.config, integrator=Integrator(plate_nonlinearity=plate_nonlinearity),
                     duration=duration, lyapunov=lyapunov)
