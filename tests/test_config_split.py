@@ -65,7 +65,8 @@ def _instances():
     """One instance of every configuration class, the nested ones with non-default parts."""
     cfg = ModelConfig(other_stores=(Store(span_fraction=0.55, name="outer", gap_ratio=0.5),),
                       sensors=(Sensor(name="mid", x=0.2, y=0.1),))
-    out = [cls() for cls in _package_dataclasses(wingstore.config) if cls not in (Sensor, Case)]
+    out = [cls() for cls in sorted(_package_dataclasses(wingstore.config), key=lambda c: c.__name__)
+           if cls not in (Sensor, Case)]  # sorted: every xdist worker collects the same list
     return out + [Sensor(name="le", x=0.1, y=0.05), Case(store_span=0.68, speed=25.0, gap_ratio=0.5,
                                                          ic=InitialCondition.paper(2)),
                   cfg, Study(config=cfg)]
@@ -121,3 +122,53 @@ def test_check_value_names_configuration_classes_only():
         from wingstore.sizes import lattice_estimate
 
         check_value("x", lattice_estimate(100), "Estimate")
+
+
+# --- one name per tolerance, one spelling per plate theory ------------------------------------------------------
+
+def test_the_plate_law_tolerance_keeps_its_old_keyword_for_one_release():
+    import inspect
+
+    from wingstore.analysis.branches import lco_branches, wing_problem
+    from wingstore.config import Integrator
+    from wingstore.config.compat import plate_law_tolerance
+    from wingstore.nonlinear import forces_of
+
+    assert plate_law_tolerance(None, None, "f") == Integrator().plate_law_tol == 1e-4
+    assert plate_law_tolerance(2e-4, None, "f") == 2e-4
+    with pytest.warns(DeprecationWarning, match=r"f\(cubic_tol=\.\.\.\) is deprecated: use plate_law_tol"):
+        assert plate_law_tolerance(None, 3e-4, "f") == 3e-4
+    with pytest.raises(ConfigError, match=r"^cubic_tol: the deprecated name of plate_law_tol \(f\)"):
+        plate_law_tolerance(2e-4, 3e-4, "f")
+    for func in (forces_of, wing_problem, lco_branches):
+        params = inspect.signature(func).parameters
+        assert params["plate_law_tol"].default is None and params["cubic_tol"].default is None, func.__name__
+
+
+def test_the_deprecated_keyword_gives_the_same_forces(model_029):
+    from wingstore.nonlinear import forces_of
+
+    new = forces_of(model_029, True, plate_law_tol=3e-4).plate
+    with pytest.warns(DeprecationWarning):
+        old = forces_of(model_029, True, cubic_tol=3e-4).plate
+    assert old is new  # the same memoised law: the same model object and tolerance
+    assert forces_of(model_029).plate is forces_of(model_029, True, 1e-4).plate
+
+
+@pytest.mark.parametrize("bad", ["exact", "von_karman", "kirchhoff_love", "Von-Karman", ""])
+def test_one_spelling_per_plate_theory(bad):
+    from wingstore.config import PLATE_THEORIES, Plate
+    from wingstore.structure.kirchhoff_love import density
+    from wingstore.structure.large_deflection import large_deflection_rom
+
+    assert PLATE_THEORIES == ("von-karman", "large-deflection")
+    msg = rf"^theory: must be 'von-karman' or 'large-deflection' \(got {bad!r}\)$"
+    z = np.zeros((1, 5, 3))
+    for theory in PLATE_THEORIES:
+        assert density(z, 1.0, 1.0, 0.3, theory, order=0) == pytest.approx(0.0)
+    with pytest.raises(ConfigError, match=msg):
+        density(z, 1.0, 1.0, 0.3, bad)
+    with pytest.raises(ConfigError, match=msg):
+        large_deflection_rom(None, None, None, Plate(), 1.0, None, theory=bad)  # refused before any work
+    with pytest.raises(ConfigError, match=r"^theory: must be 'von-karman' or 'large-deflection'"):
+        Plate(theory=bad, condensation="exact", in_plane_modes=None)

@@ -96,7 +96,7 @@ class Strip:
         self.edge_pts = np.vstack([np.ones(6), 0.5 * (g + 1) * self.b / L])
         self.edge_w = 0.5 * wg
 
-    def shell(self, theory="exact"):
+    def shell(self, theory="large-deflection"):
         return KirchhoffLovePlate(self.basis, self.plate, self.L, (self.fixed_u, self.fixed_u, self.fixed_w),
                                   theory=theory)
 
@@ -137,7 +137,7 @@ def delta12():
 # ---------------------------------------------------------------------------------------------------
 # the FE model
 # ---------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("theory", ["exact", "von_karman"])
+@pytest.mark.parametrize("theory", ["large-deflection", "von-karman"])
 def test_local_density_derivatives_match_finite_differences(theory):
     """Hand-derived ∂W/∂z and ∂²W/∂z² against central differences at random large-rotation states.
 
@@ -193,7 +193,7 @@ def test_elastica_exact_and_published_and_von_karman_misses(strip):
     their last digit, 5e-6).  Beam limit: a 1 × 1/8 strip (8 × 1 Argyris cells), ν = 0, so D b = EI
     exactly and there is no anticlastic curvature; h/L = 1/300, so extensibility changes the
     deflections by O(α h²/12L²) ≈ 1e-6.  Tolerance: the required 1 % is asserted, and 1e-4 (measured
-    1e-6 … 3e-6) to guard the kinematics.  von Kármán theory on the same mesh (``theory="von_karman"``)
+    1e-6 … 3e-6) to guard the kinematics.  von Kármán theory on the same mesh (``theory="von-karman"``)
     is the linear beam for a cantilever (its in-plane field makes the strip inextensible and the curvature
     stays w''): δ_v = α/3, δ_h = α²/15; it misses by +2.8/+10.5/+35 % (vertical) and +4.7/+18/+66 %
     (horizontal) — asserted above 2 %, 10 %, 30 % vertical.  The ROM (the strip's 4 bending modes,
@@ -207,14 +207,14 @@ def test_elastica_exact_and_published_and_von_karman_misses(strip):
     P1 = strip.EI / strip.L**2
     Pv = probe_matrices(strip.basis, strip.tip_xy)[0]
     results = {}
-    for theory in ("exact", "von_karman"):
+    for theory in ("large-deflection", "von-karman"):
         shell = strip.shell(theory)
         load = shell.point_loads(strip.edge_pts, strip.edge_w * P1)
         xs = shell.solve(load, alphas)
         ns = shell.n_scalar
         results[theory] = [((Pv @ x[2 * ns:])[0], -(Pv @ x[:ns])[0]) for x in xs]
     rom = strip.rom()
-    for a, (fe_v, fe_h), (vk_v, vk_h) in zip(alphas, results["exact"], results["von_karman"]):
+    for a, (fe_v, fe_h), (vk_v, vk_h) in zip(alphas, results["large-deflection"], results["von-karman"]):
         dv, dh = elastica_tip(a)
         log.info("elastica α=%.1f exact %.5f/%.5f  FE %+.2e/%+.2e  vK %+.3f/%+.3f", a, dv, dh,
                  fe_v / dv - 1, fe_h / dh - 1, vk_v / dv - 1, vk_h / dh - 1)
@@ -225,7 +225,7 @@ def test_elastica_exact_and_published_and_von_karman_misses(strip):
         err = rom.tip @ q / strip.L / dv - 1
         log.info("  ROM (4 bending modes) vertical error %+.3e", err)
         assert abs(err) < (0.01 if a <= 1 else 0.03)
-    dev = [results["von_karman"][i][0] / elastica_tip(a)[0] - 1 for i, a in enumerate(alphas)]
+    dev = [results["von-karman"][i][0] / elastica_tip(a)[0] - 1 for i, a in enumerate(alphas)]
     assert dev[0] > 0.02 and dev[1] > 0.10 and dev[2] > 0.30
 
 

@@ -236,16 +236,21 @@ class NonlinearForces:
         return (J[0], J[1], J[2]) if all_three else J[0]
 
 
-def forces_of(model, plate_nonlinearity: bool = True, cubic_tol: float = 1e-4) -> NonlinearForces:
+def forces_of(model, plate_nonlinearity: bool = True, plate_law_tol: float | None = None, *,
+              cubic_tol: float | None = None) -> NonlinearForces:
     """The nonlinear forces of an :class:`~wingstore.model.AeroelasticModel`: each store's freeplay law (its own
     ``freeplay_law``, else ``[freeplay] law``) and its plate nonlinearity (``plate_nonlinearity``; von Kármán or
-    large-deflection, as the model's ``[plate] theory`` says), small components dropped at ``cubic_tol``."""
+    large-deflection, as the model's ``[plate] theory`` says), small components dropped at ``plate_law_tol``
+    (default :attr:`~wingstore.config.Integrator.plate_law_tol`'s; ``cubic_tol`` is its deprecated name)."""
+    from .config.compat import plate_law_tolerance
+
+    tol = plate_law_tolerance(plate_law_tol, cubic_tol, "forces_of")
     st = model.structure
     fp = model.config.freeplay
     return NonlinearForces(
         n_modes=model.wing.n_modes,
         n_dof=model.n_dof,
-        plate=_plate_of(model, cubic_tol) if plate_nonlinearity else None,
+        plate=_plate_of(model, tol) if plate_nonlinearity else None,
         freeplays=tuple(FreeplayLaw(stiffness=s.spring, law=s.law(fp.law)) for s in st.stores),
         spring_vectors=st.spring_vectors if st.has_store else None,
     )

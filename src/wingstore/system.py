@@ -441,7 +441,7 @@ class WingStore:
         integ = self.integrator
         every = check_value("stability_every", stability_every, "int", 0, 1000)
         ds = lco_branches(system.model, system.gap_ratio, (lo, hi), harmonics,
-                          plate_nonlinearity=integ.plate_nonlinearity, cubic_tol=integ.plate_law_tol,
+                          plate_nonlinearity=integ.plate_nonlinearity, plate_law_tol=integ.plate_law_tol,
                           max_amplitude_over_h=integ.max_tip_over_h, stability=bool(stability) and every > 0,
                           stability_every=max(every, 1), seed=seed)
         ds.attrs["model"] = self.name

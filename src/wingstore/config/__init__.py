@@ -31,7 +31,8 @@ from .checks import ConfigError, check_range, check_value, configuration, config
 from .modelconfig import MODELS, ModelConfig
 from .parts import (
     CALIBRATED_YOUNGS_MODULUS, INPLANE_BASES, MAX_GAP_RATIO, MAX_IN_PLANE_MODES, MAX_PLATE_MODES,
-    PAPER_BODY_INTEGRALS, ROM, STATION_TOL, Air, Damping, Freeplay, Lattice, Plate, Sensor, Store,
+    PAPER_BODY_INTEGRALS, PLATE_THEORIES, ROM, STATION_TOL, Air, Damping, Freeplay, Lattice, Plate, Sensor, Store,
+    check_theory,
 )
 from .planform import (
     ASPECT_RATIO_RANGE, MAX_PLATE_TRIANGLES, MAX_SWEEP_DEG, MAX_TAPER, MAX_VORTICES, MIN_CROPPED_TIP, Planform,

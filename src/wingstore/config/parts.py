@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 from .. import paper
 from ..sizes import lattice_estimate, plate_estimate
-from .checks import _fields_valid, _in, _require, _require_size, configuration
+from .checks import _fields_valid, _in, _require, _require_size, _short, configuration
 
-__all__ = ["Plate", "Store", "Sensor", "Freeplay", "Lattice", "ROM", "Air", "Damping", "CALIBRATED_YOUNGS_MODULUS",
-           "MAX_PLATE_MODES", "MAX_IN_PLANE_MODES", "INPLANE_BASES", "PAPER_BODY_INTEGRALS", "STATION_TOL",
-           "MAX_GAP_RATIO"]
+__all__ = ["Plate", "Store", "Sensor", "Freeplay", "Lattice", "ROM", "Air", "Damping", "check_theory", "PLATE_THEORIES",
+           "CALIBRATED_YOUNGS_MODULUS", "MAX_PLATE_MODES", "MAX_IN_PLANE_MODES", "INPLANE_BASES", "PAPER_BODY_INTEGRALS",
+           "STATION_TOL", "MAX_GAP_RATIO"]
 
 
 #: Young's modulus of the Lucite plate [Pa], calibrated once.
@@ -37,6 +37,9 @@ CALIBRATED_YOUNGS_MODULUS = 3.0111e9
 MAX_PLATE_MODES = 40
 #: most in-plane modes of the paper's truncation (each is an eigenvector of the ~3800-DOF membrane)
 MAX_IN_PLANE_MODES = 1500
+#: the plate theories, one spelling each (``[plate] theory`` and the ``theory`` of the structure's own functions):
+#: von Kármán's moderate rotations (the paper's) and the geometrically exact large-deflection theory
+PLATE_THEORIES = ("von-karman", "large-deflection")
 #: readings of the paper's in-plane expansion u = Σ a_m U_m, v = Σ b_n V_n (eqs 1–2) for the modal condensation
 #: (``docs/model.md``): the mxy coupled in-plane modes, their x/y components as 2 × mxy separate functions, or the
 #: mxy modes of the u-only and of the v-only in-plane problems
@@ -86,8 +89,7 @@ class Plate:
         _in(self.n_modes, 1, MAX_PLATE_MODES, "n_modes", " (modes above ~40 are resolved neither by the lattice "
             "nor by the time step, and the von Kármán factor grows like N^4)")
         _require(self.condensation in ("exact", "modal"), "condensation", "must be 'exact' or 'modal'")
-        _require(self.theory in ("von-karman", "large-deflection"), "theory",
-                 "must be 'von-karman' or 'large-deflection'")
+        check_theory(self.theory)
         _require(self.theory == "von-karman" or self.condensation == "exact", "condensation",
                  "the large-deflection theory condenses the in-plane field exactly: use condensation = 'exact'")
         _require(self.inplane_basis in INPLANE_BASES, "inplane_basis",
@@ -115,6 +117,24 @@ class Plate:
     def mass_per_area(self) -> float:
         """m = ρ_m h [kg/m²] (at the root)."""
         return self.density * self.thickness
+
+
+def check_theory(theory) -> str:
+    """``theory`` when it is one of :data:`PLATE_THEORIES`, else a one-line :class:`ConfigError` naming them.
+
+    Parameters
+    ----------
+    theory : str
+        ``"von-karman"`` or ``"large-deflection"``.
+
+    Returns
+    -------
+    str
+        ``theory``.
+    """
+    _require(theory in PLATE_THEORIES, "theory",
+             f"must be {' or '.join(map(repr, PLATE_THEORIES))} (got {_short(theory)})")
+    return theory
 
 
 #: Slender-body integrals of the paper (section IV): ∫S, ∫S(x-e1), ∫S(x-e1)².

@@ -29,7 +29,7 @@ in Voigt form 𝐄 = (E₁₁, E₂₂, 2E₁₂), 𝐛 = (b₁₁, b₂₂, 2b�
 three* displacement components (through b), every component lives in the C¹ Argyris space (scikit-fem's
 ``ElementTriArgyris``, quintic), the space of the transverse modes of :mod:`wingstore.structure.plate`.
 
-``theory="von_karman"`` replaces the measures by von Kármán's, E = sym∇u + ½∇w⊗∇w and b = ∇∇w, for
+``theory="von-karman"`` replaces the measures by von Kármán's, E = sym∇u + ½∇w⊗∇w and b = ∇∇w, for
 comparisons on the same mesh.
 
 Scaling.  The mesh is in X̂ = X/c and the unknowns are the dimensionless û = u/c, ŵ = w/c, so that
@@ -68,7 +68,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from ..config import Plate
+from ..config import Plate, check_theory
 
 __all__ = [
     "nested_dissection",
@@ -210,7 +210,7 @@ def _cross_matrix(v: np.ndarray) -> np.ndarray:
     )
 
 
-def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: str = "exact",
+def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: str = "large-deflection",
             order: int = 2):
     """Energy density W(z) per scaled area [J], its gradient and Hessian in the local variables.
 
@@ -221,9 +221,12 @@ def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: s
         scaled coordinates), columns the components (u₁, u₂, w).
     membrane, bending
         c² A and D [N m].
+    theory
+        ``"large-deflection"`` (the exact measures) or ``"von-karman"`` (``wingstore.config.PLATE_THEORIES``).
     order
         0: W; 1: (W, ∂W/∂z (..., 5, 3)); 2: also ∂²W/∂z² (..., 15, 15) in the flattened (5, 3) order.
     """
+    check_theory(theory)
     C = _constitutive(nu)
     sh = z.shape[:-2]
     e1 = np.array([1.0, 0.0, 0.0])
@@ -238,7 +241,7 @@ def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: s
     # dE/dz, dB/dz as (..., 3 voigt, 5, 3)
     dE = np.zeros(sh + (3, 5, 3))
     dB = np.zeros(sh + (3, 5, 3))
-    if theory == "exact":
+    if theory == "large-deflection":
         g1, g2 = z[..., 0, :], z[..., 1, :]  # E from the displacement gradients (no a·a − 1 cancellation)
         E = np.stack(
             [g1[..., 0] + 0.5 * np.einsum("...i,...i", g1, g1), g2[..., 1] + 0.5 * np.einsum("...i,...i", g2, g2),
@@ -256,7 +259,7 @@ def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: s
         dB[..., :, 1, :] = np.cross(m, a1[..., None, :])
         for v in range(3):
             dB[..., v, hslot[v], :] = hcoef[v] * n
-    elif theory == "von_karman":
+    else:  # von Kármán's
         g1, g2 = z[..., 0, :], z[..., 1, :]
         E = np.stack([g1[..., 0] + 0.5 * g1[..., 2] ** 2, g2[..., 1] + 0.5 * g2[..., 2] ** 2,
                       g1[..., 1] + g2[..., 0] + g1[..., 2] * g2[..., 2]], -1)
@@ -271,8 +274,6 @@ def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: s
         b = Hv[..., 2]
         for v in range(3):
             dB[..., v, hslot[v], 2] = hcoef[v]
-    else:
-        raise ValueError(f"theory: {theory!r}")
     Nm = membrane * np.einsum("ij,...j->...i", C, E)
     Mb = bending * np.einsum("ij,...j->...i", C, b)
     W = 0.5 * np.einsum("...i,...i", Nm, E) + 0.5 * np.einsum("...i,...i", Mb, b)
@@ -287,7 +288,7 @@ def density(z: np.ndarray, membrane: float, bending: float, nu: float, theory: s
     Hs += bending * np.einsum("...vk,vw,...wl->...kl", dBf, C, dBf, optimize=True)
     Hs = Hs.reshape(sh + (5, 3, 5, 3))
     I3 = np.eye(3)
-    if theory == "exact":
+    if theory == "large-deflection":
         Hs[..., 0, :, 0, :] += Nm[..., 0, None, None] * I3
         Hs[..., 1, :, 1, :] += Nm[..., 1, None, None] * I3
         Hs[..., 0, :, 1, :] += Nm[..., 2, None, None] * I3
@@ -349,15 +350,15 @@ class KirchhoffLovePlate:
     fixed
         Three arrays of fixed scalar DOFs (indices into one Argyris block) for û₁, û₂, ŵ.
     theory
-        ``"exact"`` (large rotations) or ``"von_karman"``.
+        ``"large-deflection"`` (large rotations) or ``"von-karman"``.
     """
 
-    def __init__(self, basis, plate: Plate, length_scale: float, fixed, theory: str = "exact",
+    def __init__(self, basis, plate: Plate, length_scale: float, fixed, theory: str = "large-deflection",
                  quad: QuadratureData | None = None):
         self.basis = basis
         self.plate = plate
         self.c = float(length_scale)
-        self.theory = theory
+        self.theory = check_theory(theory)
         self.quad = quad or quadrature_data(basis)
         ns = self.quad.n_scalar
         self.n_scalar = ns

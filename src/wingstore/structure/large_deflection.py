@@ -108,7 +108,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from ..config import Plate
+from ..config import Plate, check_theory
 from ..forcelaws import PlateLaw, plate_energies, plate_force, plate_jacobians, plate_law
 from .backbone import backbone, galerkin_static, static_response
 from .kirchhoff_love import KirchhoffLovePlate, QuadratureData, edge_dofs, factorize, nested_dissection, quadrature_data
@@ -161,7 +161,7 @@ class LargeDeflectionROM:
     tip: np.ndarray
     thickness: float
     length_scale: float
-    theory: str = "kirchhoff_love"
+    theory: str = "large-deflection"  #: the plate theory (``wingstore.config.PLATE_THEORIES``)
     inplane: np.ndarray | None = None
     build_seconds: float = 0.0
     info: dict = field(default_factory=dict)
@@ -284,7 +284,7 @@ def _membrane_stiffness(quad: QuadratureData, membrane: float, nu: float) -> sp.
 
 def large_deflection_rom(basis, vectors: np.ndarray, omega: np.ndarray, plate: Plate, length_scale: float,
                          fixed_inplane, tip: np.ndarray | None = None, order: int = 6, chunk: int = 6000,
-                         quad: QuadratureData | None = None, theory: str = "exact") -> LargeDeflectionROM:
+                         quad: QuadratureData | None = None, theory: str = "large-deflection") -> LargeDeflectionROM:
     """Reduce the geometrically exact plate onto given transverse shapes (any mesh and in-plane supports).
 
     Parameters
@@ -306,12 +306,10 @@ def large_deflection_rom(basis, vectors: np.ndarray, omega: np.ndarray, plate: P
     chunk
         Quadrature points per block (memory ~ 2000 × chunk doubles).
     theory
-        ``"exact"`` (default) or ``"von_karman"``: the von Kármán energy in the same (Argyris) in-plane
+        ``"large-deflection"`` (default) or ``"von-karman"``: the von Kármán energy in the same (Argyris) in-plane
         space — V₄ = ½A∫E₂ᵀCE₂ only, no sextic, no in-plane inertia — for comparisons.
     """
-    if theory not in ("exact", "von_karman"):
-        raise ValueError(f"theory: {theory!r}")
-    vk = theory == "von_karman"
+    vk = check_theory(theory) == "von-karman"
     if vk:
         order = 4
     t0 = time.perf_counter()
@@ -449,9 +447,8 @@ def large_deflection_rom(basis, vectors: np.ndarray, omega: np.ndarray, plate: P
     return LargeDeflectionROM(
         omega=np.asarray(omega, float).copy(), gram4=_gram(c4, n, 4), gram6=_gram(c6, n, 6), quartic=c4, sextic=c6,
         mass_factor=S, tip=np.asarray(tip, float).copy(), thickness=plate.thickness, length_scale=c,
-        theory="kirchhoff_love" if not vk else "von_karman_argyris",
-        inplane=U2, build_seconds=seconds,
-        info={"inplane_solve_s": t_solve, "order": order})
+        theory=theory, inplane=U2, build_seconds=seconds,
+        info={"inplane_solve_s": t_solve, "order": order, "in_plane_space": "argyris"})
 
 
 def _clamp_facets(modes: PlateModes):
@@ -461,7 +458,7 @@ def _clamp_facets(modes: PlateModes):
 
 
 def large_deflection_model(modes: PlateModes, n_modes: int | None = None, order: int = 6,
-                           theory: str = "exact") -> LargeDeflectionROM:
+                           theory: str = "large-deflection") -> LargeDeflectionROM:
     """The large-deflection modal model of the partially clamped delta plate.
 
     The in-plane displacements vanish on the root clamp (as for the von Kármán condensation); every
@@ -476,7 +473,7 @@ def large_deflection_model(modes: PlateModes, n_modes: int | None = None, order:
     order
         Degree of the potential: 6 (default) or 4.
     theory
-        ``"exact"`` (default); ``"von_karman"`` gives von Kármán's energy in the same in-plane space.
+        ``"large-deflection"`` (default); ``"von-karman"`` gives von Kármán's energy in the same in-plane space.
     """
     n = modes.n_modes if n_modes is None else int(n_modes)
     basis = modes.basis
@@ -498,12 +495,13 @@ def von_karman_model(modes: PlateModes, n_modes: int | None = None, plate: Plate
     n = modes.n_modes if n_modes is None else int(n_modes)
     plate = plate or replace(modes.plate, condensation="exact", in_plane_modes=None)
     return cubic_to_rom(von_karman_force(modes, plate), modes.omega[:n], modes.tip_displacement[:n],
-                        modes.plate.thickness, modes.planform.root_chord, theory=f"von_karman_{plate.condensation}")
+                        modes.plate.thickness, modes.planform.root_chord, info={"condensation": plate.condensation})
 
 
 def cubic_to_rom(cubic, omega: np.ndarray, tip: np.ndarray, thickness: float, length_scale: float,
-                 theory: str = "von_karman") -> LargeDeflectionROM:
-    """A :class:`~wingstore.structure.vonkarman.CubicPlateForce` (first ``len(omega)`` modes) as a ROM."""
+                 info: dict | None = None) -> LargeDeflectionROM:
+    """A :class:`~wingstore.structure.vonkarman.CubicPlateForce` (first ``len(omega)`` modes) as a ROM of the
+    von Kármán theory (``info``: how it was made, e.g. its condensation)."""
     n = len(omega)
     P = cubic.factor[:, :n, :n]
     m2 = monomials(n, 2)
@@ -514,7 +512,8 @@ def cubic_to_rom(cubic, omega: np.ndarray, tip: np.ndarray, thickness: float, le
     return LargeDeflectionROM(
         omega=np.asarray(omega, float).copy(), gram4=_gram(c4, n, 4), gram6=np.zeros((monomials(n, 3).shape[0],) * 2),
         quartic=c4, sextic=np.zeros(monomials(n, 6).shape[0]), mass_factor=np.zeros((0, n, n)),
-        tip=np.asarray(tip, float).copy(), thickness=thickness, length_scale=length_scale, theory=theory)
+        tip=np.asarray(tip, float).copy(), thickness=thickness, length_scale=length_scale, theory="von-karman",
+        info=dict(info or {}))
 
 
 def mesh_modes(basis, plate: Plate, length_scale: float, fixed_transverse, n_modes: int,
@@ -563,7 +562,7 @@ def backbone_table(modes: PlateModes, amplitudes_tip_over_h=(1, 5, 10, 20, 50), 
     }
 
 
-def delta_plate_shell(modes: PlateModes, theory: str = "exact") -> KirchhoffLovePlate:
+def delta_plate_shell(modes: PlateModes, theory: str = "large-deflection") -> KirchhoffLovePlate:
     """The full geometrically nonlinear FE model of the delta plate (same mesh, clamp and material)."""
     basis = modes.basis
     facets = _clamp_facets(modes)

@@ -64,7 +64,8 @@ def _attrs(units, long_name, **extra):
 
 
 def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34.0), harmonics: int = 15, *,
-                 plate_nonlinearity: bool = True, cubic_tol: float = 1e-4, starts=("engaged", "inside"),
+                 plate_nonlinearity: bool = True, plate_law_tol: float | None = None, cubic_tol: float | None = None,
+                 starts=("engaged", "inside"),
                  stability: bool = True,
                  stability_harmonics: int | None = None, stability_every: int = 1, growth_tol: float = GROWTH_TOL,
                  locate: bool = True, n_multipliers: int = 6, keep_harmonics: bool = True, seed: bool = False,
@@ -77,8 +78,9 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     model_or_problem
         An ``AeroelasticModel`` (through :func:`wing_problem` with ``gap_ratio`` and
         ``plate_nonlinearity``) or a :class:`BranchProblem`.
-    plate_nonlinearity, cubic_tol
-        The plate's nonlinear force and the truncation of its law (``[integrator]`` keys of the same names).
+    plate_nonlinearity, plate_law_tol
+        The plate's nonlinear force and the truncation of its law (``[integrator]`` keys of the same names; None:
+        ``Integrator``'s default).  ``cubic_tol`` is the deprecated name of ``plate_law_tol``.
     speed_range
         (U_min, U_max) [m/s]: every point returned lies in it (a branch is continued from its onset, which may
         lie outside, and ends when it leaves the range).  With a model, both ends must be speeds its discrete
@@ -118,6 +120,7 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     :func:`branches_to_dict` gives the CLI's view.
     """
     from ...config import ConfigError, Freeplay
+    from ...config.compat import plate_law_tolerance
 
     t0 = time.perf_counter()
     _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics, plate_nonlinearity, starts,
@@ -139,7 +142,8 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
         Freeplay(gap_ratio=gap_ratio)  # the gap's limits, named as everywhere
         for u in (lo, hi):
             check_speed(model, u, "speed_range")
-        problem = wing_problem(model, gap_ratio, plate_nonlinearity, cubic_tol)
+        tol = plate_law_tolerance(plate_law_tol, cubic_tol, "lco_branches")
+        problem = wing_problem(model, gap_ratio, plate_nonlinearity, tol)
     branches, onsets = trace_branches(problem, (lo, hi), harmonics, starts=starts, stability=stability,
                                       stability_harmonics=stability_harmonics, stability_every=stability_every,
                                       growth_tol=growth_tol,

@@ -153,18 +153,19 @@ class BranchProblem:
         return Jq + q, np.asarray(v), np.asarray(a)
 
 
-def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
-                 cubic_tol: float = 1e-4) -> BranchProblem:
+def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True, plate_law_tol: float | None = None,
+                 *, cubic_tol: float | None = None) -> BranchProblem:
     """The adapter: a :class:`BranchProblem` for the wing/store ``model`` from the package's API.
 
     The only function of this module that touches the rest of ``wingstore``: the
     coupled discrete system with the aft spring left out of K, as the march has it
     (``coupling.discrete_system(model, U, linear_spring=False)``), the march's nonlinear force law (``nonlinear.forces_of``, the
-    same truncation ``cubic_tol``; its plate part is the law evaluated with an infinite
-    gap: ``cubic_force`` for the von Kármán plate, ``rate_force`` with the step's velocity
+    same truncation ``plate_law_tol``, deprecated name ``cubic_tol``; its plate part is the law evaluated with an
+    infinite gap: ``cubic_force`` for the von Kármán plate, ``rate_force`` with the step's velocity
     and acceleration for the large-deflection one) and the linear flutter speed
     (``flutter.flutter_speed``).
     """
+    from ...config.compat import plate_law_tolerance
     from ...coupling import discrete_system
     from ..flutter import flutter_speed
     from ...nonlinear import forces_of
@@ -172,7 +173,8 @@ def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
     if not gap_ratio >= 0:
         raise ValueError("gap_ratio: freeplay gap must be non-negative")
     h = float(model.config.plate.thickness)
-    forces = forces_of(model, plate_nonlinearity, cubic_tol)
+    tol = plate_law_tolerance(plate_law_tol, cubic_tol, "wing_problem")
+    forces = forces_of(model, plate_nonlinearity, tol)
     N = model.wing.n_modes
     lay = discrete_system(model, 20.0, linear_spring=False).layout
     n = lay.n_dof
@@ -219,5 +221,6 @@ def wing_problem(model, gap_ratio: float = 0.0, plate_nonlinearity: bool = True,
         beta_index=n - 1 if model.has_store else None,
         length=h, dof_scale=1.0 / ref, flutter_speed=uf.speed, flutter_frequency_hz=uf.frequency_hz,
         attrs=dict(store_span=float(model.config.store.span_fraction) if model.has_store else float("nan"),
-                   gap_ratio=float(gap_ratio), plate_nonlinearity=int(bool(plate_nonlinearity)), cubic_tol=cubic_tol),
+                   gap_ratio=float(gap_ratio), plate_nonlinearity=int(bool(plate_nonlinearity)), plate_law_tol=tol,
+                   cubic_tol=tol),  # cubic_tol: the deprecated name, beside it for one release
     )
