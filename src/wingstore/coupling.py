@@ -32,7 +32,7 @@ import numpy as np
 from .aero.slender_body import slender_body_matrices
 from .model import AeroelasticModel
 
-__all__ = ["StateLayout", "DiscreteSystem", "discrete_system", "structural_matrices"]
+__all__ = ["StateLayout", "DiscreteSystem", "discrete_system", "dynamic_stiffness", "structural_matrices"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -237,3 +237,25 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     for a in (L1, L0, S):
         a.setflags(write=False)
     return system
+
+
+def dynamic_stiffness(system: DiscreteSystem, z: np.ndarray, half: np.ndarray, displacement: np.ndarray):
+    """(X, D) per harmonic: the states and forces of unit displacement harmonics, (z L1 - L0) X = z^{1/2} S F with
+    P X = Ξ, i.e. F = D Ξ and X = Xb Ξ (D = G⁻¹ of the receptance G = z^{1/2} P (z L1 - L0)⁻¹ S;
+    ``wingstore.analysis.branches.harmonic``'s docstring), z, half = z^{1/2} (K,).  Solved as one bordered system [[z L1 - L0, -z^{1/2} S], [P, 0]] per
+    harmonic, so a degree of freedom whose only stiffness is a freeplay spring (left out of the linear map: a
+    store of zero mass and body, whose z = 1 matrix z L1 - L0 is singular) still has its D (a zero row there).
+    Returns Xb (K, n_state, n) and D (K, n, n)."""
+    L1, L0, S = system.L1, system.L0, system.S
+    ns, n = L1.shape[0], len(displacement)
+    A = z[:, None, None] * L1 - L0
+    a_scale = float(np.abs(A).max())
+    sigma = float(np.abs(S).max()) / a_scale  # the border's columns and rows scaled like A's
+    B = np.zeros((z.size, ns + n, ns + n), complex)
+    B[:, :ns, :ns] = A
+    B[:, :ns, ns:] = -(half / sigma)[:, None, None] * S
+    B[:, ns + np.arange(n), np.asarray(displacement)] = a_scale
+    rhs = np.zeros((ns + n, n), complex)
+    rhs[ns:] = a_scale * np.eye(n)
+    Y = np.linalg.solve(B, np.broadcast_to(rhs, (z.size,) + rhs.shape))
+    return Y[:, :ns], Y[:, ns:] / sigma

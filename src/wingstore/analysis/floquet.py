@@ -78,6 +78,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..config import Integrator
+from ..coupling import dynamic_stiffness
 from ..threads import one_blas_thread
 from .scheme import MidpointStep
 from .scheme import march as scheme_march
@@ -99,10 +100,8 @@ def orbit_states(hb, y: np.ndarray, phases: np.ndarray) -> np.ndarray:
 
 def state_harmonics(hb, y: np.ndarray) -> np.ndarray:
     """X_k (H+1, state_size) of the orbit y: X_k = Xb_k Ξ_k, the states of the displacement harmonics
-    (``branches.problem.dynamic_stiffness``; equal to (z_k L1 - L0)⁻¹ z_k^{1/2} S F_k on the orbit, and defined
+    (``wingstore.coupling.dynamic_stiffness``; equal to (z_k L1 - L0)⁻¹ z_k^{1/2} S F_k on the orbit, and defined
     also where z L1 - L0 is singular at z = 1: a degree of freedom held by a freeplay spring alone)."""
-    from .branches.problem import dynamic_stiffness
-
     p = hb.problem
     Xi = hb.xi(y)
     sy = p.system(hb.speed(y))

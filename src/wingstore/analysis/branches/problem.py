@@ -15,7 +15,7 @@ from typing import Callable
 
 import numpy as np
 
-from ...coupling import DiscreteSystem
+from ...coupling import DiscreteSystem, dynamic_stiffness
 from ...threads import one_blas_thread as _one_blas_thread
 
 __all__ = ["LinearSystem", "GapSpring", "BranchProblem", "wing_problem", "one_blas_thread", "GROWTH_TOL",
@@ -34,28 +34,6 @@ def one_blas_thread(fun):
 #: the linear part of the map at one speed, L1 xⁿ⁺¹ = L0 xⁿ + S f^{n+½}: the package's one linear system
 #: (a typical section is given by ``LinearSystem(speed=, dt=, L1=, L0=, S=)``; Φ and Γ follow)
 LinearSystem = DiscreteSystem
-
-
-def dynamic_stiffness(system: LinearSystem, z: np.ndarray, half: np.ndarray, displacement: np.ndarray):
-    """(X, D) per harmonic: the states and forces of unit displacement harmonics, (z L1 - L0) X = z^{1/2} S F with
-    P X = Ξ, i.e. F = D Ξ and X = Xb Ξ (D = G⁻¹ of the receptance G = z^{1/2} P (z L1 - L0)⁻¹ S; ``harmonic``'s
-    docstring), z, half = z^{1/2} (K,).  Solved as one bordered system [[z L1 - L0, -z^{1/2} S], [P, 0]] per
-    harmonic, so a degree of freedom whose only stiffness is a freeplay spring (left out of the linear map: a
-    store of zero mass and body, whose z = 1 matrix z L1 - L0 is singular) still has its D (a zero row there).
-    Returns Xb (K, n_state, n) and D (K, n, n)."""
-    L1, L0, S = system.L1, system.L0, system.S
-    ns, n = L1.shape[0], len(displacement)
-    A = z[:, None, None] * L1 - L0
-    a_scale = float(np.abs(A).max())
-    sigma = float(np.abs(S).max()) / a_scale  # the border's columns and rows scaled like A's
-    B = np.zeros((z.size, ns + n, ns + n), complex)
-    B[:, :ns, :ns] = A
-    B[:, :ns, ns:] = -(half / sigma)[:, None, None] * S
-    B[:, ns + np.arange(n), np.asarray(displacement)] = a_scale
-    rhs = np.zeros((ns + n, n), complex)
-    rhs[ns:] = a_scale * np.eye(n)
-    Y = np.linalg.solve(B, np.broadcast_to(rhs, (z.size,) + rhs.shape))
-    return Y[:, :ns], Y[:, ns:] / sigma
 
 
 def free_dofs(problem, D0: np.ndarray) -> np.ndarray:
