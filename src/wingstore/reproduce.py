@@ -495,30 +495,29 @@ def branch_studies(cfgs: dict, uf: dict, p: Plan, progress: bool = False, worker
     diagrams took 131 s in this process and 79 s in two on 2 cores."""
     from .sweep import _executor, _stop_executor
 
-    jobs = {}
-    for m, cfg in cfgs.items():
-        pairs = dict.fromkeys([*p.branch_cases, *p.transition_cases])
-        # the seeding marches of the model's every case in one batch here (the engine is efficient at large
-        # batches and uses every core); the continuations then run in the worker processes
-        runs = seed_marches(cfg, {(s, d): (uf[m][s], (1, 2, 3) if (s, d) in p.branch_cases else (1,))
-                                  for s, d in pairs}, p)
-        for s, d in pairs:
-            jobs[(m, s, d)] = (cfg, s, d, uf[m][s], p, (s, d) in p.branch_cases, (s, d) in p.transition_cases,
-                               runs[(s, d)])
+    pairs = list(dict.fromkeys([*p.branch_cases, *p.transition_cases]))
     out = {}
-    executor, _ = _executor(min(workers, len(jobs)), None)
+    executor, _ = _executor(min(workers, len(cfgs) * len(pairs)), None)
     abandon = True
     try:
-        with _bar(len(jobs), "LCO branches and transitions", progress) as bar:
-            if executor is None:
-                for key, args in jobs.items():
-                    out[key] = _branch_case(*args)
-                    bar.update()
-            else:
-                futures = {executor.submit(_branch_case, *args): key for key, args in jobs.items()}
-                for fut in cf.as_completed(futures):
-                    out[futures[fut]] = fut.result()
-                    bar.update()
+        with _bar(len(cfgs) * len(pairs), "LCO branches and transitions", progress) as bar:
+            futures = {}
+            for m, cfg in cfgs.items():
+                # the seeding marches of the model's every case in one batch here (the engine is efficient at
+                # large batches), while the workers continue the branches of the models marched before
+                runs = seed_marches(cfg, {(s, d): (uf[m][s], (1, 2, 3) if (s, d) in p.branch_cases else (1,))
+                                          for s, d in pairs}, p)
+                for s, d in pairs:  # the diagrams (the dearer cases) first
+                    args = (cfg, s, d, uf[m][s], p, (s, d) in p.branch_cases, (s, d) in p.transition_cases,
+                            runs.pop((s, d)))
+                    if executor is None:
+                        out[(m, s, d)] = _branch_case(*args)
+                        bar.update()
+                    else:
+                        futures[executor.submit(_branch_case, *args)] = (m, s, d)
+            for fut in cf.as_completed(futures):
+                out[futures[fut]] = fut.result()
+                bar.update()
         abandon = False
     finally:
         _stop_executor(executor, None, abandon)
