@@ -32,7 +32,7 @@ import numpy as np
 from .aero.slender_body import slender_body_matrices
 from .model import AeroelasticModel
 
-__all__ = ["StateLayout", "DiscreteSystem", "discrete_system", "structural_matrices"]
+__all__ = ["StateLayout", "DiscreteSystem", "discrete_system", "discrete_systems", "structural_matrices"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -180,8 +180,72 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     ``linear_spring=False`` leaves the aft spring out (the nonlinear march applies it through the
     freeplay law).
     """
+    _check_speed(speed)
+    L1, L0, S, lay, dt = _assemble(model, speed, linear_spring, _coupling_blocks(model, speed, full_lattice))
+    return _frozen(DiscreteSystem(speed=speed, dt=dt, L1=L1, L0=L0, S=S, layout=lay, linear_spring=linear_spring))
+
+
+def discrete_systems(models, speed: float, linear_spring: bool = True,
+                     full_lattice: bool = False) -> list[DiscreteSystem]:
+    """:func:`discrete_system` of each of ``models`` at one airspeed, built as a batch: equal to the one-by-one
+    build bit for bit.
+
+    The models may differ in what a march lets differ per case — the stores' mass, inertia, spring and
+    geometry, the air and the damping (``wingstore.analysis.simulate``) — over one wing and ROM.  What depends
+    only on the wing, the ROM, the speed and the air density (the downwash operator E and the aerodynamic
+    products G₁E, G₀E, ρU²Δt Fp C, … of the aerodynamic and momentum rows, most of a build's arithmetic) is
+    formed once per density, by the same expressions; only the structural blocks (M, C, K, each store's slender
+    body) are formed per model; and every L1 Φ = L0, L1 Γ = S is solved in one stacked LAPACK call
+    (``np.linalg.solve`` over the stack: the same ``gesv`` per system as one solve, hence the same bits).
+
+    Why not a low-rank update of one shared factorisation: the store's mass and inertia do enter L1 through a
+    rank-2 change of the momentum rows (M₁ψ(p₁)ψ(p₁)ᵀ ⊕ J_β, and J_β in the store's damping), so Woodbury's
+    identity L1⁻¹ = L1₀⁻¹ − Z (I + D H)⁻¹ D Wᵀ L1₀⁻¹ (W = the two directions in the momentum rows, D their
+    changes, Z = L1₀⁻¹W, H = WᵀZ) gives Φ = Φ₀ + Z Qᵀ and Γ = Γ₀ + Z Rᵀ with Q, R of two columns — but a
+    31 × 31 LU costs about 0.2 ms, less than the Python of one model, so the update would save nothing
+    measurable and would change every Φ in its last bits (and the air density and the plate damping enter
+    with rank N + S, where no update is cheap).
+    """
+    _check_speed(speed)
+    models = list(models)
+    blocks: dict = {}
+    parts = []
+    for m in models:
+        key = (id(m.wing), m.n_dof, m.config.rom, m.config.air.density)
+        if key not in blocks:
+            blocks[key] = _coupling_blocks(m, speed, full_lattice)
+        parts.append(_assemble(m, speed, linear_spring, blocks[key]))
+    if not parts:
+        return []
+    out = []
+    for size in sorted({p[3].size for p in parts}):  # one stack per state size (models with other store counts)
+        idx = [k for k, p in enumerate(parts) if p[3].size == size]
+        L1 = np.stack([parts[k][0] for k in idx])
+        rhs = np.stack([np.hstack([parts[k][1], parts[k][2]]) for k in idx])
+        PG = np.linalg.solve(L1, rhs)
+        for j, k in enumerate(idx):
+            L1k, L0k, Sk, lay, dt = parts[k]
+            out.append((k, DiscreteSystem(speed=speed, dt=dt, L1=L1k, L0=L0k, S=Sk, layout=lay,
+                                          linear_spring=linear_spring,
+                                          Phi=np.ascontiguousarray(PG[j, :, :size]),
+                                          Gamma=np.ascontiguousarray(PG[j, :, size:]))))
+    return [_frozen(sys_) for _, sys_ in sorted(out, key=lambda t: t[0])]
+
+
+def _check_speed(speed: float) -> None:
     if not (np.isfinite(speed) and speed > 0):
         raise ValueError(f"speed: must be a positive finite number (got {speed!r})")
+
+
+def _frozen(system: DiscreteSystem) -> DiscreteSystem:
+    for a in (system.L1, system.L0, system.S):
+        a.setflags(write=False)
+    return system
+
+
+def _coupling_blocks(model: AeroelasticModel, speed: float, full_lattice: bool) -> dict:
+    """The parts of L1, L0 that depend on the wing, the ROM, the speed and the air density only (eqs 25, 30, 34):
+    the aerodynamic rows and the aerodynamic terms of the momentum rows, on ξ of ``model``'s size."""
     wing = model.wing
     ss = model.aero(full_lattice)
     g = wing.lattice.geometry
@@ -189,9 +253,6 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     rho = model.config.air.density
     n = model.n_dof
     N = wing.n_modes
-    r = ss.n_states
-    lay = StateLayout(n_aero=r, n_modes=N, n_stores=model.n_stores)
-    M, C, K = structural_matrices(model, speed, linear_spring)
     # downwash: ŵ = E1 ξ̇ + E0 ξ
     E1 = np.zeros((g.n_wing, n))
     E0 = np.zeros((g.n_wing, n))
@@ -203,6 +264,20 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     Fm = np.zeros_like(Fp)
     Fp[:N], Fm[:N] = wing.load_plus, wing.load_minus
     q = rho * speed**2
+    out = {"n": n, "r": ss.n_states, "N": N, "dt": dt, "Z": ss.Z,
+           "G1E": -ss.G1 @ E, "G0E": ss.G0 @ E,
+           "FpC": dt * q * Fp @ ss.C, "FpDE": dt * q * Fp @ ss.D @ E,
+           "FmC": dt * q * Fm @ ss.C, "FmDE": dt * q * Fm @ ss.D @ E, "Kc": None}
+    if ss.R is not None:  # rate correction: Q_c^{n+½} = ρU² (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ)
+        out["Kc"] = dt * q * (Fp + Fm) @ ss.R @ E
+    return out
+
+
+def _assemble(model: AeroelasticModel, speed: float, linear_spring: bool, b: dict):
+    """L1, L0, S, the layout and Δt of ``model`` at ``speed`` from its :func:`_coupling_blocks` ``b``."""
+    n, r, N, dt = b["n"], b["r"], b["N"], b["dt"]
+    lay = StateLayout(n_aero=r, n_modes=N, n_stores=model.n_stores)
+    M, C, K = structural_matrices(model, speed, linear_spring)
     size = lay.size
     L1 = np.zeros((size, size))
     L0 = np.zeros((size, size))
@@ -210,22 +285,21 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     th = slice(r, size)
     # aerodynamic rows
     L1[a, a] = np.eye(r)
-    L1[a, th] = -ss.G1 @ E
-    L0[a, a] = ss.Z
-    L0[a, th] = ss.G0 @ E
+    L1[a, th] = b["G1E"]
+    L0[a, a] = b["Z"]
+    L0[a, th] = b["G0E"]
     # momentum rows (× Δt)
     L1[v, v] = M + 0.5 * dt * C
     L1[v, d] = 0.5 * dt * K
     L0[v, v] = M - 0.5 * dt * C
     L0[v, d] = -0.5 * dt * K
-    L1[v, a] -= dt * q * Fp @ ss.C
-    L1[v, th] -= dt * q * Fp @ ss.D @ E
-    L0[v, a] += dt * q * Fm @ ss.C
-    L0[v, th] += dt * q * Fm @ ss.D @ E
-    if ss.R is not None:  # rate correction: Q_c^{n+½} = ρU² (Fp + Fm) R (ŵⁿ⁺¹ - ŵⁿ)
-        Kc = dt * q * (Fp + Fm) @ ss.R @ E
-        L1[v, th] -= Kc
-        L0[v, th] -= Kc
+    L1[v, a] -= b["FpC"]
+    L1[v, th] -= b["FpDE"]
+    L0[v, a] += b["FmC"]
+    L0[v, th] += b["FmDE"]
+    if b["Kc"] is not None:
+        L1[v, th] -= b["Kc"]
+        L0[v, th] -= b["Kc"]
     # kinematic rows
     L1[d, d] = np.eye(n)
     L1[d, v] = -0.5 * dt * np.eye(n)
@@ -233,7 +307,4 @@ def discrete_system(model: AeroelasticModel, speed: float, linear_spring: bool =
     L0[d, v] = 0.5 * dt * np.eye(n)
     S = np.zeros((size, n))
     S[v] = dt * np.eye(n)
-    system = DiscreteSystem(speed=speed, dt=dt, L1=L1, L0=L0, S=S, layout=lay, linear_spring=linear_spring)
-    for a in (L1, L0, S):
-        a.setflags(write=False)
-    return system
+    return L1, L0, S, lay, dt

@@ -36,10 +36,12 @@ theory's small-angle range (:data:`MAX_STORE_PITCH_DEG`); a peak that is not fin
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import math
 
 import numpy as np
+import scipy.fft
 
 from .simulate import TimeHistories
 
@@ -64,12 +66,26 @@ CLASSES = ("diverged", "too-short", "decayed", "growing", "chaotic", "periodic",
            "quasi-periodic/chaotic")
 
 
+@lru_cache(maxsize=16)
+def _hann(n: int) -> np.ndarray:
+    """``np.hanning(n)``, kept (read-only) for the record lengths in use: a study's records share a few lengths."""
+    w = np.hanning(n)
+    w.setflags(write=False)
+    return w
+
+
+def _abs_rfft(x: np.ndarray) -> np.ndarray:
+    """|rfft(x · Hann)|.  ``scipy.fft`` is the same pocketfft as ``np.fft`` (equal to the bit on every length
+    checked, 8 to 10,237), faster on the records' lengths with large prime factors (5,118 = 2·3·853: Bluestein)."""
+    return np.abs(scipy.fft.rfft(x * _hann(x.size)))
+
+
 def dominant_frequency(x: np.ndarray, dt: float) -> float:
     """Frequency [Hz] of the largest FFT peak of ``x`` (de-meaned, Hann window)."""
     x = np.asarray(x, float) - np.mean(x)
     if x.size < 8 or not np.any(x):
         return 0.0
-    X = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    X = _abs_rfft(x)
     k = int(np.argmax(X[1:]) + 1)
     if 1 <= k < X.size - 1:
         a, b, c = np.log(X[k - 1 : k + 2] + 1e-300)
@@ -167,7 +183,7 @@ def _incommensurate(x: np.ndarray, dt: float) -> bool:
     x = np.asarray(x, float) - np.mean(x)
     if x.size < 64:
         return False
-    X = np.abs(np.fft.rfft(x * np.hanning(x.size)))
+    X = _abs_rfft(x)
     X[0] = 0.0
     k1 = int(np.argmax(X))
     Y = X.copy()

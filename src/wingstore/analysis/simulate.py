@@ -29,7 +29,7 @@ import numpy as np
 
 from ..config import (MAX_SPEED, Case, ConfigError, InitialCondition, Integrator, ModelConfig,
                       check_divergence_bound, check_value)
-from ..coupling import DiscreteSystem, discrete_system
+from ..coupling import DiscreteSystem, discrete_system, discrete_systems
 from ..model import AeroelasticModel, build_model
 from ..nonlinear import NonlinearForces, forces_of
 from ..sizes import memory_limit
@@ -163,7 +163,7 @@ def _gib(n: float) -> str:
 @dataclass
 class _Group:
     model: AeroelasticModel
-    system: DiscreteSystem
+    system: DiscreteSystem | None  #: set by _groups (one batch per speed)
     forces: NonlinearForces
     index: list  # case indices
 
@@ -176,9 +176,15 @@ def _groups(cases, config: ModelConfig, integrator: Integrator, configs=None, bu
         if key not in groups:
             model = (build or build_model)(cfg.with_store_span(c.store_span))
             check_speed(model, c.speed)
-            groups[key] = _Group(model, discrete_system(model, c.speed, linear_spring=False),
-                                 forces_of(model, integrator.plate_nonlinearity, integrator.plate_law_tol), [])
+            groups[key] = _Group(model, None, forces_of(model, integrator.plate_nonlinearity,
+                                                        integrator.plate_law_tol), [])
         groups[key].index.append(i)
+    by_speed: dict = {}  # the linear systems, one batch per speed (the same bits as one by one)
+    for key, g in groups.items():
+        by_speed.setdefault(key[1], []).append(g)
+    for u, gs in by_speed.items():
+        for g, system in zip(gs, discrete_systems([g.model for g in gs], u, linear_spring=False)):
+            g.system = system
     # by speed (so a work unit's lanes need similar numbers of steps), then store span (stable: first seen first)
     return sorted(groups.values(), key=lambda g: (g.system.speed, g.model.config.store.span_fraction
                                                   if g.model.has_store else -1.0))
@@ -423,8 +429,8 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
         sw.append(rec[ch:ch + M_s, ci, :n])
         sa.append(rec[ch + M_s:ch + 2 * M_s, ci, :n])
     # the first vibration mode (a store of zero spring adds a free rotation, 0 Hz, which is no mode to count)
-    f1 = np.array([float(next((f for f in glist[group_of[ci]].model.structure.natural_frequencies()[0] if f > 1e-6),
-                              0.0)) for ci in range(C)])
+    f1_group = [float(next((f for f in g.model.structure.natural_frequencies()[0] if f > 1e-6), 0.0)) for g in glist]
+    f1 = np.array([f1_group[group_of[ci]] for ci in range(C)])
     return TimeHistories(
         cases=cases, model=config.model_name, integrator=integrator, time=t_list, tip_over_h=out["tip"],
         tip_rate_over_h=out["tip_rate"], beta_deg=out["beta"], beta_rate_deg=out["beta_rate"], accel=out["accel"],
