@@ -66,10 +66,16 @@ class WingModel:
 def _wing_key(config: ModelConfig) -> ModelConfig:
     """The part of the configuration the wing depends on (store, gap, air, damping, plate theory, condensation and
     ROM removed)."""
+    return _wing_key_of(config.planform, config.plate, config.lattice)
+
+
+@lru_cache(maxsize=32)
+def _wing_key_of(planform, plate, lattice) -> ModelConfig:
+    """:func:`_wing_key` memoised on the three parts it reads (a clearance builds a model per sample, each
+    validating two new configurations here otherwise)."""
     base = ModelConfig()
-    plate = replace(config.plate, condensation="exact", in_plane_modes=None, inplane_basis="coupled",
-                    theory="von-karman")
-    return replace(base, planform=config.planform, plate=plate, lattice=config.lattice)
+    plate = replace(plate, condensation="exact", in_plane_modes=None, inplane_basis="coupled", theory="von-karman")
+    return replace(base, planform=planform, plate=plate, lattice=lattice)
 
 
 @lru_cache(maxsize=8)
