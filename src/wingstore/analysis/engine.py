@@ -328,8 +328,10 @@ def advance(p, s, units, max_steps, work, jwork):
             it = 0
             while k > 0:
                 # S2[lane] = [Γ_v f | Γ_d f]: one small GEMM per group block when at least a quarter of the lanes
-                # iterate (the others' rows come along), else per lane in axpy form
-                if 4 * k >= L:
+                # iterate (the others' rows come along) and the unit is one block or its blocks average four lanes
+                # or more, else per iterating lane in axpy form (a unit of distinct systems — a clearance with the
+                # store uncertain — would otherwise make a one-row GEMM call per lane, iterating or not)
+                if 4 * k >= L and (p.n_blocks[u] == 1 or 4 * p.n_blocks[u] <= L):
                     for b in range(p.n_blocks[u]):
                         lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
                         np.dot(f[lo:hi], p.GsT[p.block_group[u, b]], S2[lo:hi])
