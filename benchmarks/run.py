@@ -1,7 +1,7 @@
 """Throughput of the engine against the per-case reference loop and the machine's GEMM rate, and how cost grows.
 
     python benchmarks/run.py [--json] [--steps-duration 0.5] [--paper-duration 10] [--repeats 3] [--no-scaling]
-                             [--no-studies]
+                             [--no-studies] [--clearance N]
 
 Every figure is measured in this one run on this machine; each throughput and the GEMM rate is the best of
 ``--repeats`` repetitions (timeit's convention: the machine is shared and slower runs are interference).  The
@@ -29,7 +29,14 @@ actually did, so extra iterations at large amplitude are counted, not held again
 - ``basin_map_64x64_seconds``: a 64 x 64 basin map at 0.68, 26 m/s, d = 0.5, 10 s simulated, end to end;
 - ``scaling``: cost per case-step and GFLOP/s against the batch size (one system), the number of linear systems at
   fixed total cases, the number of plate modes and the lattice size, each with a fitted exponent of the cost per
-  case-step (log-log slope).
+  case-step (log-log slope);
+- ``clearance`` (only with ``--clearance N``: N samples per study, e.g. 128, about a minute on 2 cores): the
+  clearance budgets (10,000 samples at one speed <= 180 s, 10 speeds x 4,096 samples <= 600 s, on 2 cores) for the
+  studies of ``benchmarks/clearance.py``, each extrapolated linearly from N samples: its core-seconds per run, their
+  ratio to the paper study's core-seconds per case measured in this same run (``paper_study_cpu_seconds`` / 1,800),
+  the seconds on 2 cores here, the budget here (the budget x this machine's paper study over the reference's
+  44.4 core-seconds: 22.2 s on 2 cores, ``docs/validation.md``), and the seconds on the reference machine
+  (ratio x the reference's 0.0247 core-s per case).
 """
 
 from __future__ import annotations
@@ -191,6 +198,7 @@ def paper_study(duration: float):
                     cases.append(Case(store_span=s, speed=float(ratio * uf), gap_ratio=d, ic=initial_condition(ic)))
     it = Integrator(record_every=2)
     t = time.perf_counter()
+    cpu = time.process_time()
     total_steps = total_flops = 0.0
     for s in (0.29, 0.42, 0.55, 0.68):  # one batch per store location keeps the records in memory
         glist = _groups([c for c in cases if c.store_span == s], cfg, it)
@@ -199,7 +207,7 @@ def paper_study(duration: float):
         steps = int(np.minimum(st.step.max(), p.steps).sum())
         total_steps += steps
         total_flops += engine.counted_flops(p, st, steps)
-    return time.perf_counter() - t, len(cases), total_steps, total_flops
+    return time.perf_counter() - t, len(cases), total_steps, total_flops, time.process_time() - cpu
 
 
 def stage_split(cases, config, duration) -> dict:
@@ -256,6 +264,36 @@ def branch_and_basin() -> dict:
     return res
 
 
+#: the paper study on the reference machine: 22.2 s on its 2 cores (docs/validation.md), both busy
+PAPER_STUDY_REFERENCE_CORE_S_PER_CASE = 2 * 22.2 / 1800
+#: (name, runs, seconds on 2 cores) of the clearance budgets
+CLEARANCE_BUDGETS = (("10,000 samples at one speed", 10_000, 180.0), ("10 speeds x 4,096 samples", 40_960, 600.0))
+
+
+def clearance_budgets(samples: int, paper_core_s_per_case: float) -> list[dict]:
+    """The clearance studies of ``benchmarks/clearance.py`` at ``samples`` samples each, with their budgets as
+    seconds here, as a ratio to the paper study's cost per case (``paper_core_s_per_case``, this run) and as
+    seconds on the reference machine."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("clearance_benchmark", os.path.join(os.path.dirname(
+        os.path.abspath(__file__)), "clearance.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    speed = PAPER_STUDY_REFERENCE_CORE_S_PER_CASE / paper_core_s_per_case  # this machine's speed, reference = 1
+    rows = mod.measure(samples)
+    for row in rows:
+        ratio = row["core_s_per_run"] / paper_core_s_per_case
+        row["ratio_to_paper_study"] = ratio
+        row["budgets"] = []
+        for name, runs, budget in CLEARANCE_BUDGETS:
+            ref = runs * ratio * PAPER_STUDY_REFERENCE_CORE_S_PER_CASE / 2
+            row["budgets"].append({"name": name, "budget_s": budget, "budget_here_s": budget / speed,
+                                   "seconds_here": runs * row["core_s_per_run"] / 2, "seconds_reference": ref,
+                                   "met": ref <= budget})
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", action="store_true")
@@ -265,6 +303,8 @@ def main() -> None:
                                                            "best is reported")
     ap.add_argument("--no-scaling", action="store_true", help="skip the scaling tables")
     ap.add_argument("--no-studies", action="store_true", help="skip the large-deflection, branch and basin timings")
+    ap.add_argument("--clearance", type=int, default=0, metavar="N",
+                    help="also the clearance budgets, from N samples per study (0: skipped)")
     args = ap.parse_args()
     logging.getLogger("skfem").setLevel(logging.WARNING)
     cfg = ModelConfig()
@@ -289,7 +329,8 @@ def main() -> None:
     res["reference_case_steps_per_s"] = ref_steps / (time.perf_counter() - t0)
     res["stages_batch1000"] = stage_split(batch_cases(1000), cfg, args.steps_duration)
     res["speedup_vs_loop_batch1000"] = res["engine_case_steps_per_s_batch1000"] / res["reference_case_steps_per_s"]
-    seconds, n, steps, flops = paper_study(args.paper_duration)
+    seconds, n, steps, flops, cpu = paper_study(args.paper_duration)
+    res["paper_study_cpu_seconds"] = cpu  # the process's, all its threads (the march's numba threads)
     res |= {"paper_study_seconds": seconds, "paper_study_cases": n, "paper_study_duration_s": args.paper_duration,
             "paper_study_case_steps_per_s": steps / seconds, "paper_study_gflops": flops / seconds / 1e9}
     res["paper_study_gflops_over_batch1000_gflops"] = res["paper_study_gflops"] / res["engine_gflops"]
@@ -305,6 +346,9 @@ def main() -> None:
         res |= branch_and_basin()
     if not args.no_scaling:
         res["scaling"] = scaling(args.steps_duration, args.repeats)
+    if args.clearance:
+        res["clearance"] = clearance_budgets(args.clearance, res["paper_study_cpu_seconds"] / n
+                                             * 10.0 / args.paper_duration)
     if args.json:
         print(json.dumps(res, indent=2))
         return
@@ -323,6 +367,17 @@ def main() -> None:
                 for row in tab["rows"]:
                     print("   " + ", ".join(f"{a} {b:.4g}" if isinstance(b, float) else f"{a} {b}"
                                             for a, b in row.items()))
+        elif k == "clearance":
+            print("\nclearance budgets (extrapolated from the samples run; core-s per run over the paper study's "
+                  "core-s per case in this run):")
+            for row in v:
+                print(f"   {row['study']} at {row['speed_m_s']:g} m/s, {row['samples']} samples (load "
+                      f"{row['load_average']:.1f}): {row['core_s_per_run']:.4f} core-s/run = "
+                      f"{row['ratio_to_paper_study']:.3f} x paper study")
+                for b in row["budgets"]:
+                    print(f"      {b['name']}: {b['seconds_here']:.0f} s here (budget here {b['budget_here_s']:.0f} s), "
+                          f"{b['seconds_reference']:.0f} s on the reference machine (budget {b['budget_s']:.0f} s): "
+                          f"{'met' if b['met'] else 'NOT met'}")
         elif k == "cold_start_split":
             print(f"{k:45s} imports {v['import_seconds']:.3g} s, first simulate {v['first_simulate_seconds']:.3g} s, "
                   "compiling " + ", ".join(f"{a} {b:.3g} s" for a, b in v["compile_seconds"].items()))
