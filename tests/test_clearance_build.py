@@ -55,14 +55,19 @@ def test_march_groups_use_the_batched_systems():
     glist = _groups(cases, CFG, Integrator(), configs=cfgs * 2)
     assert len(glist) == 10
     for g in glist:
+        for i in g.index:  # each group is its cases' configuration and speed
+            assert g.model.config == (cfgs * 2)[i].with_store_span(0.68) and g.system.speed == cases[i].speed
         d = discrete_system(g.model, g.system.speed, linear_spring=False)
         np.testing.assert_array_equal(g.system.Phi, d.Phi)
         np.testing.assert_array_equal(g.system.Gamma, d.Gamma)
-    # and a batch of distinct systems marches each case as it marches alone (the same systems: equal records)
+    # and a batch of distinct systems marches each case as it marches alone: the same systems; the trial states
+    # of a unit of distinct systems are formed per lane (axpy), a lone case's by a one-row GEMM, which round
+    # differently
     together = simulate(cases[:3], config=CFG, configs=cfgs[:3], integrator=Integrator(plate_nonlinearity=False),
                         duration=0.5)
     for k in range(3):
         alone = simulate([cases[k]], config=cfgs[k], integrator=Integrator(plate_nonlinearity=False), duration=0.5)
         b = alone.tip_over_h[0]
-        # one lane per group in both: the same arithmetic; float32 records
+        # float32 records: a few units of their last place (6e-8 relative); a wrong system (another store mass
+        # or inertia) changes them by orders of magnitude more
         np.testing.assert_allclose(together.tip_over_h[k], b, rtol=0, atol=5e-7 * np.abs(b).max())
