@@ -23,6 +23,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import traceback
 
@@ -36,11 +37,48 @@ logging.getLogger("skfem").setLevel(logging.WARNING)
 _TEMP_CACHE = None
 
 
+#: CPU seconds of the test files that cost most, measured in one process (``-n 0``, empty caches, each file's
+#: first compile of a kernel included): the files are handed to the workers in this order, dearest first, so no
+#: long file starts last and leaves the other cores idle at the end (the rest follow in collection order)
+FILE_COST_S = {
+    "test_branches.py": 131, "test_reproduce.py": 119, "test_robustness.py": 67, "test_flutter.py": 36,
+    "test_sweep.py": 27, "test_large_deflection.py": 26, "test_clearance.py": 25, "test_clearance_dask.py": 22,
+    "test_cli.py": 20, "test_aero.py": 19, "test_planform.py": 18, "test_library.py": 16, "test_nonlinear.py": 15,
+    "test_branches_seeded.py": 14, "test_structure.py": 13, "test_trust_files.py": 10,
+}
+
+#: the plate theories whose kernel specialisations ``_warm_kernels.py`` compiles before the workers start, in two
+#: processes (the cores of a small machine): each worker then loads them from numba's cache instead of compiling
+#: the ones it uses itself
+WARM_GROUPS = (("von-karman", "linear"), ("large-deflection",))
+
+
+def _warm_kernels() -> None:
+    script = os.path.join(os.path.dirname(__file__), "_warm_kernels.py")
+    procs = [subprocess.Popen([sys.executable, script, *group], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for group in WARM_GROUPS]
+    for proc in procs:
+        proc.wait()
+
+
 def pytest_configure(config):
     global _TEMP_CACHE
     if not os.environ.get("WINGSTORE_CACHE_DIR") and not hasattr(config, "workerinput"):
         _TEMP_CACHE = tempfile.mkdtemp(prefix="wingstore-test-cache-")
         os.environ["WINGSTORE_CACHE_DIR"] = _TEMP_CACHE
+    # the controller of a run over several workers: compile the kernels once for all of them (a failure here is
+    # left to the tests to report)
+    if not hasattr(config, "workerinput") and (getattr(config.option, "numprocesses", None) or 0) != 0 \
+            and getattr(config.option, "dist", "no") != "no" and not config.option.collectonly:
+        _warm_kernels()
+
+
+def pytest_collection_modifyitems(config, items):
+    """The dearest files first (:data:`FILE_COST_S`; ``--no-loadscope-reorder`` keeps this order in ``loadfile``)."""
+    order = {}
+    for item in items:
+        order.setdefault(item.path.name, len(order))
+    items.sort(key=lambda item: (-FILE_COST_S.get(item.path.name, 0), order[item.path.name]))
 
 
 def pytest_unconfigure(config):
