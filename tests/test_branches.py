@@ -266,11 +266,12 @@ def test_typical_section_branch_and_stability_match_event_located_integration(se
     """The 2-DOF section with pitch freeplay (written here, marched by the same scheme with Δt = 0.5 ms):
     the branch starts at the onset of the spring-free system inside the gap (a vertical segment of linear
     orbits up to grazing ±δ), turns back to a fold, and its upper part is stable up to the engaged flutter
-    speed, but for a Neimark–Sacker window above the fold.  At five speeds of the stable part the HB orbit
-    (H = 15) must match solve_ivp with events at ±δ started 0.5 % off it, after 50 periods, to 1 % (the
-    issue's) in α rms and frequency: measured ≤ 2e-4 (the map's O((ωΔt)²) ≈ 1e-4 and the transient left
-    by multipliers up to 0.98), and the cycle peaks constant to 1e-3 (measured 1e-6 … 1.1e-4, the last at
-    9.5 m/s, where |ρ| = 0.96 leaves ~0.2 % of the 0.5 % start after 50 periods).  Orbits the Floquet
+    speed, but for a Neimark–Sacker window above the fold.  At three speeds of the stable part (its lower
+    end next to the fold, its middle, its top: the integrations are the test's cost, and 11 and 15 m/s lay within
+    the same measured bounds) the HB orbit (H = 15) must match solve_ivp with events at ±δ started 0.5 % off it,
+    after 50 periods, to 1 % in α rms and frequency: measured ≤ 2e-4 (the map's O((ωΔt)²) ≈ 1e-4 and the
+    transient left by multipliers up to 0.98), and the cycle peaks constant to 1e-3 (measured 1e-6 … 1.1e-4,
+    the last at 9.5 m/s, where |ρ| = 0.96 leaves ~0.2 % of the 0.5 % start after 50 periods).  Orbits the Floquet
     analysis calls unstable must not be held: started on them the integration leaves — the rms off by
     > 10 % before the fold (|ρ| = 27: measured 42 %), or, in the Neimark–Sacker window (a complex pair,
     |ρ| = 1.13 at 8.3 m/s), a torus grows: cycle peaks varying by > 5e-3 after 40 periods (measured 2e-2)."""
@@ -284,7 +285,7 @@ def test_typical_section_branch_and_stability_match_event_located_integration(se
     n = int(ds.n_points[0])
     U, st = ds.speed_m_s.values[0, :n], ds.stable.values[0, :n]
     k = br.folds[0].iterations + 1  # the first point after the fold
-    for speed in (9.5, 11.0, 13.0, 15.0, 17.0):
+    for speed in (9.5, 13.0, 17.0):
         y = _orbit_on(br, speed, first=k)  # the upper branch
         j = int(np.argmin(np.abs(U[k:] - speed))) + k
         assert st[j]

@@ -62,7 +62,9 @@ def test_flutter_against_paper(model_029, model_068, converged):
 
 def test_rom_matches_full_lattice_at_068(converged):
     rom = flutter_speed(converged[0.68])
-    full = flutter_speed(converged[0.68], speed_range=(20.0, 30.0), full_lattice=True)
+    # the scan from 24 m/s brackets the root in [25, 26] m/s as the scan from 20 m/s did (no growth at 20-25 m/s
+    # on its 1 m/s grid): the same root from fewer full-lattice eigenproblems
+    full = flutter_speed(converged[0.68], speed_range=(24.0, 28.0), full_lattice=True)
     assert abs(rom.speed / full.speed - 1) < 0.01
 
 
@@ -71,7 +73,7 @@ def test_rom_matches_full_lattice_at_029(model_029, converged):
     root at k ≈ 0.75): within 1 % (measured 0.00 %); the paper's static-only correction (the paper model)
     misses by 4.9 %, which the last assertion records."""
     rom = flutter_speed(converged[0.29])
-    full = flutter_speed(converged[0.29], speed_range=(12.0, 22.0), full_lattice=True)
+    full = flutter_speed(converged[0.29], speed_range=(16.0, 20.0), full_lattice=True)  # [17, 18] m/s, as from 12
     static = flutter_speed(model_029)
     assert abs(rom.speed / full.speed - 1) < 0.01
     assert abs(rom.frequency_hz / full.frequency_hz - 1) < 0.01
