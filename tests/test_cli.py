@@ -32,7 +32,9 @@ def test_modes_json():
     (("aero", "--alpha", "1.5"), "alpha"),
     (("aero", "--wake-rows", "-3"), "wake_rows"),
     (("aero", "--rom-modes", "1000"), "n_modes"),
-    (("aero", "--alpha", "1"), "alpha"),  # valid lattice, but the ROM corrections need A + B regular
+    # a valid lattice, but the ROM corrections need A + B regular (a coarse one: the refusal is α's, and the same
+    # coarse lattice with α = 0.99 is accepted)
+    (("aero", "--alpha", "1", "--km", "6", "--wake-rows", "10"), "alpha"),
 ])
 def test_bad_input_one_line(args, name):
     r = run(*args)

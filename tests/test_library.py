@@ -8,7 +8,6 @@ import json
 import math
 import re
 import runpy
-import subprocess
 import sys
 from pathlib import Path
 
@@ -17,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from conftest import run_cli  # noqa: E402
 import xarray as xr  # noqa: E402
 
 import wingstore as ws  # noqa: E402
@@ -26,7 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def cli(*args):
-    r = subprocess.run([sys.executable, "-m", "wingstore.cli", *args], capture_output=True, text=True, timeout=600)
+    """``wingstore ARGS`` through the command line's entry point (in this process: ``conftest.run_cli``), its JSON."""
+    r = run_cli(*args)
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
 

@@ -1,11 +1,10 @@
 """General planform: the delta unchanged, geometry, stores anywhere, validity refusals, commands on new wings."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from wingstore.aero.lattice import planform_lattice, vortex_lattice
 from wingstore.casefile import CaseFileError, loads_study
@@ -158,15 +157,12 @@ def test_modes_and_aero_commands(tmp_path, planform):
     # and its ROM for aero
     case.write_text(planform + "[plate]\nmesh_divisions = 8\nn_modes = 4\n[store]\nspan_fraction = 0.5\n"
                     "chord_fraction = 0.2\n")
-    env_cmd = [sys.executable, "-m", "wingstore.cli"]
-    r = subprocess.run(env_cmd + ["modes", "--case", str(case), "--json"], capture_output=True, text=True,
-                       timeout=300)
+    r = run_cli("modes", "--case", case, "--json")
     assert r.returncode == 0, r.stderr
     f = json.loads(r.stdout)["plate_frequencies_hz"]
     assert len(f) == 4 and np.all(np.diff(f) > 0) and f[0] > 0
     case.write_text(planform + "[lattice]\nkm = 6\nwake_rows = 8\n[rom]\nn_modes = 4\n")
-    r = subprocess.run(env_cmd + ["aero", "--case", str(case), "--json"], capture_output=True, text=True,
-                       timeout=300)
+    r = run_cli("aero", "--case", case, "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert 1.5 < out["steady_lift_slope_per_rad"] < 5.0 and out["max_abs_eigenvalue"] < 1.0
