@@ -10,6 +10,10 @@ processes and workers it starts), so each model is built once per run whichever 
 ask at the same moment both build it); the session fixtures below name the wing and the paper's model at the two
 store stations of the nonlinear study.
 
+The order and the kernels.  The test files go to the pytest-xdist workers dearest first (:data:`FILE_COST_S`), and
+before the workers start the controller compiles the time-marching kernel's specialisations into numba's cache
+(``_warm_kernels.py``, :data:`WARM_GROUPS`), so the workers load them rather than each compiling them.
+
 The command line.  :func:`run_cli` runs ``wingstore ARGS`` in this process (no interpreter start, no imports, the
 models already built): the same entry point, exit status and streams as a subprocess, for the tests of what the
 command line prints and refuses.  Tests of process behaviour (signals, workers, umask, environment read at start)
@@ -33,6 +37,12 @@ from wingstore.config import ModelConfig
 from wingstore.model import build_model, build_wing
 
 logging.getLogger("skfem").setLevel(logging.WARNING)
+
+# One BLAS thread in the test processes and every process they start, as ``import wingstore`` sets when it comes
+# before NumPy (here NumPy may come first): the workers already fill the cores, and OpenBLAS's second thread only
+# spins on a busy core (the mesh-condensation test, dense eigensolves: 42 CPU-s with two threads, 9.4 with one,
+# on a loaded 2-core machine).  A test may still ask for more (``threadpool_limits``).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 _TEMP_CACHE = None
 
@@ -63,6 +73,10 @@ def _warm_kernels() -> None:
 
 def pytest_configure(config):
     global _TEMP_CACHE
+    if "numpy" in sys.modules and os.environ["OPENBLAS_NUM_THREADS"] == "1":  # loaded before the line above
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
     if not os.environ.get("WINGSTORE_CACHE_DIR") and not hasattr(config, "workerinput"):
         _TEMP_CACHE = tempfile.mkdtemp(prefix="wingstore-test-cache-")
         os.environ["WINGSTORE_CACHE_DIR"] = _TEMP_CACHE
