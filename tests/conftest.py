@@ -10,6 +10,10 @@ processes and workers it starts), so each model is built once per run whichever 
 ask at the same moment both build it); the session fixtures below name the wing and the paper's model at the two
 store stations of the nonlinear study.
 
+The order and the kernels.  The test files go to the pytest-xdist workers dearest first (:data:`FILE_COST_S`), and
+before the workers start the controller compiles the time-marching kernel's specialisations into numba's cache
+(``_warm_kernels.py``, :data:`WARM_GROUPS`), so the workers load them rather than each compiling them.
+
 The command line.  :func:`run_cli` runs ``wingstore ARGS`` in this process (no interpreter start, no imports, the
 models already built): the same entry point, exit status and streams as a subprocess, for the tests of what the
 command line prints and refuses.  Tests of process behaviour (signals, workers, umask, environment read at start)
@@ -23,6 +27,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import tempfile
 import traceback
 
@@ -33,14 +38,61 @@ from wingstore.model import build_model, build_wing
 
 logging.getLogger("skfem").setLevel(logging.WARNING)
 
+# One BLAS thread in the test processes and every process they start, as ``import wingstore`` sets when it comes
+# before NumPy (here NumPy may come first): the workers already fill the cores, and OpenBLAS's second thread only
+# spins on a busy core (the mesh-condensation test, dense eigensolves: 42 CPU-s with two threads, 9.4 with one,
+# on a loaded 2-core machine).  A test may still ask for more (``threadpool_limits``).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 _TEMP_CACHE = None
+
+
+#: CPU seconds of the test files that cost most, measured in one process (``-n 0``, empty caches, each file's
+#: first compile of a kernel included): the files are handed to the workers in this order, dearest first, so no
+#: long file starts last and leaves the other cores idle at the end (the rest follow in collection order)
+FILE_COST_S = {
+    "test_branches.py": 131, "test_reproduce.py": 119, "test_robustness.py": 67, "test_flutter.py": 36,
+    "test_sweep.py": 27, "test_large_deflection.py": 26, "test_clearance.py": 25, "test_clearance_dask.py": 22,
+    "test_cli.py": 20, "test_aero.py": 19, "test_planform.py": 18, "test_library.py": 16, "test_nonlinear.py": 15,
+    "test_branches_seeded.py": 14, "test_structure.py": 13, "test_trust_files.py": 10,
+}
+
+#: the plate theories whose kernel specialisations ``_warm_kernels.py`` compiles before the workers start, in two
+#: processes (the cores of a small machine): each worker then loads them from numba's cache instead of compiling
+#: the ones it uses itself
+WARM_GROUPS = (("von-karman", "linear"), ("large-deflection",))
+
+
+def _warm_kernels() -> None:
+    script = os.path.join(os.path.dirname(__file__), "_warm_kernels.py")
+    procs = [subprocess.Popen([sys.executable, script, *group], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+             for group in WARM_GROUPS]
+    for proc in procs:
+        proc.wait()
 
 
 def pytest_configure(config):
     global _TEMP_CACHE
+    if "numpy" in sys.modules and os.environ["OPENBLAS_NUM_THREADS"] == "1":  # loaded before the line above
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1, user_api="blas")
     if not os.environ.get("WINGSTORE_CACHE_DIR") and not hasattr(config, "workerinput"):
         _TEMP_CACHE = tempfile.mkdtemp(prefix="wingstore-test-cache-")
         os.environ["WINGSTORE_CACHE_DIR"] = _TEMP_CACHE
+    # the controller of a run over several workers: compile the kernels once for all of them (a failure here is
+    # left to the tests to report)
+    if not hasattr(config, "workerinput") and (getattr(config.option, "numprocesses", None) or 0) != 0 \
+            and getattr(config.option, "dist", "no") != "no" and not config.option.collectonly:
+        _warm_kernels()
+
+
+def pytest_collection_modifyitems(config, items):
+    """The dearest files first (:data:`FILE_COST_S`; ``--no-loadscope-reorder`` keeps this order in ``loadfile``)."""
+    order = {}
+    for item in items:
+        order.setdefault(item.path.name, len(order))
+    items.sort(key=lambda item: (-FILE_COST_S.get(item.path.name, 0), order[item.path.name]))
 
 
 def pytest_unconfigure(config):
