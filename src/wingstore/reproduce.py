@@ -95,6 +95,8 @@ class Plan:
     seed_duration: float = 20.0  #: [s] of each seeding record (its last quarter is classified)
     transition_tol: float = 0.002  #: U/Uf: the switches between attractors bisected by marching to this
     beta0_tol: float = 0.01  #: [deg]: the beta(0) threshold bisected by marching to this
+    #: the paper's truncations of the static study (in-plane modes mxy; 200 is the paper model's)
+    static_mxy: tuple = (50, 200, 800)
 
 
 def plan(quick: bool = False) -> Plan:
@@ -897,7 +899,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
 
     t = time.perf_counter()
     ds["aero"] = aero_study(cfg, p.aero_sensitivity, uf["paper"], progress)
-    ds["static"] = static_study(cfg)
+    ds["static"] = static_study(cfg, p.static_mxy)
     timings["aero_and_static_s"] = time.perf_counter() - t
 
     for m in MODEL_NAMES:
