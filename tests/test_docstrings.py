@@ -36,7 +36,7 @@ TIMING = re.compile(
 
 #: modules of other refactors of this round whose docstrings still quote timings (path prefixes under
 #: src/wingstore); may only shrink, like PENDING
-PENDING_TIMINGS = ("analysis/branches", "analysis/floquet", "analysis/engine", "reproduce.py",
+PENDING_TIMINGS = ("analysis/branches", "analysis/floquet", "analysis/engine",
                    "structure/kirchhoff_love.py")
 
 

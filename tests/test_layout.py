@@ -13,9 +13,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "wingstore"
 MAX_LINES = 650
 
 #: modules still over MAX_LINES, each split by its own piece of work (remove a line when its module is split)
-LONG_MODULES = {
-    "reproduce.py",  # the paper's reproduction
-}
+LONG_MODULES = set()
 
 #: import cycles still present (sorted module names of one strongly connected set), each owned elsewhere
 KNOWN_CYCLES: set = set()

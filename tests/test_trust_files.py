@@ -341,12 +341,12 @@ def test_ctrl_c_while_stopping_says_what_was_kept(tmp_path, monkeypatch):
 
 def test_progress_bars_only_on_a_terminal(tmp_path, capsys):
     """stderr captured (not a terminal): no progress bar, whatever ``progress`` says."""
-    from wingstore import reproduce
+    from wingstore.report import studies
     from wingstore.sweep import run_sweep
 
     run_sweep(loads_study(TINY), tmp_path / "o", uf=UF, progress=True)
     assert "case" not in capsys.readouterr().err
-    with reproduce._bar(3, "x", True) as bar:
+    with studies._bar(3, "x", True) as bar:
         assert bar.disable
 
 
