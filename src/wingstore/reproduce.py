@@ -8,8 +8,13 @@ Every number the paper reports (``wingstore.paper``) gets one table row: the
 paper's value, ours with each model, the differences, and whether the run's
 resolution resolves it.
 
+The large-deflection plate (``large-deflection``) runs the nonlinear studies a third time.  The studies live in
+``wingstore.report``: ``plan`` (the models and the grids of every study), ``studies`` (one model's linear and
+nonlinear studies), ``branch_studies`` (the seeding marches, the diagrams, the transitions from continuation, the
+basins) and ``summary`` (the comparison table); this module runs them in order and writes the report.
+
 Pipeline (each stage writes its NetCDF file into the output directory; files of
-the converged model carry ``_converged``):
+the converged model carry ``_converged``, those of the large-deflection plate ``_large_deflection``):
 
 1. ``frequencies.nc`` (Fig. 3), ``modes.nc`` (plate mode shapes);
 2. ``flutter_boundary[_converged].nc`` (Fig. 4; the span of minimum and maximum Uf is
