@@ -75,11 +75,12 @@ def _section_matrices(U, p=SECTION):
     return M, C, K, ka
 
 
-def section_problem(gap=GAP, k_lin=0.0, k_gap=None) -> BranchProblem:
+def section_problem(gap=GAP, k_lin=0.0, k_gap=None, p=SECTION, more=()) -> BranchProblem:
     """The section; ``k_lin`` adds a linear pitch stiffness, ``k_gap`` replaces the freeplay spring's (default
-    k_α; a negative one with ``k_lin = k_α`` makes a spring that slips beyond ±δ)."""
+    k_α; a negative one with ``k_lin = k_α`` makes a spring that slips beyond ±δ); ``p`` the section's
+    parameters; ``more``: further freeplay springs in pitch, ((stiffness, gap), …)."""
     def system_at(U):
-        M, C, K, _ = _section_matrices(U)
+        M, C, K, _ = _section_matrices(U, p)
         K = K + np.diag([0.0, k_lin])
         v, d = slice(0, 2), slice(2, 4)
         L1, L0 = np.zeros((4, 4)), np.zeros((4, 4))
@@ -91,29 +92,32 @@ def section_problem(gap=GAP, k_lin=0.0, k_gap=None) -> BranchProblem:
         S[v] = DT * np.eye(2)
         return LinearSystem(speed=U, dt=DT, L1=L1, L0=L0, S=S)
 
-    ka = _section_matrices(10.0)[3]
+    ka = _section_matrices(10.0, p)[3]
     return BranchProblem(n_dof=2, state_size=4, displacement=np.array([2, 3]), system_at=system_at,
                          spring=GapSpring(stiffness=ka if k_gap is None else k_gap, vector=np.array([0.0, 1.0]),
                                           gap=gap),
-                         tip=np.array([1.0, 0.0]), beta_index=1, length=SECTION["b"],
-                         dof_scale=np.array([1.0 / SECTION["b"], 1.0]))
+                         other_springs=tuple(GapSpring(stiffness=k, vector=np.array([0.0, 1.0]), gap=g)
+                                             for k, g in more),
+                         tip=np.array([1.0, 0.0]), beta_index=1, length=p["b"],
+                         dof_scale=np.array([1.0 / p["b"], 1.0]))
 
 
-def integrate_section(U, y0, t_end, gap=GAP, k_lin=0.0, k_gap=None):
+def integrate_section(U, y0, t_end, gap=GAP, k_lin=0.0, k_gap=None, p=SECTION, more=()):
     """The continuous section by solve_ivp (DOP853, rtol 1e-10), each linear piece ended exactly at the
-    events α = ±δ; sampled every 0.2 ms from the dense output (``k_lin``, ``k_gap``: as ``section_problem``)."""
-    M, C, K, ka = _section_matrices(U)
+    events α = ±δ (of every spring); sampled every 0.2 ms from the dense output (``k_lin``, ``k_gap``, ``p``,
+    ``more``: as ``section_problem``)."""
+    M, C, K, ka = _section_matrices(U, p)
     K = K + np.diag([0.0, k_lin])
-    kg = ka if k_gap is None else k_gap
+    laws = ((ka if k_gap is None else k_gap, gap),) + tuple(more)
     Mi = np.linalg.inv(M)
 
     def rhs(t, y):
         a = y[1]
-        f = np.array([0.0, -kg * (a - min(max(a, -gap), gap))])
+        f = np.array([0.0, -sum(k * (a - min(max(a, -g), g)) for k, g in laws)])
         return np.concatenate([y[2:], Mi @ (f - C @ y[2:] - K @ y[:2])])
 
     events = []
-    for lev in (gap, -gap):
+    for lev in [s * g for _, g in laws for s in (1, -1)]:
         ev = (lambda lev: lambda t, y: y[1] - lev)(lev)
         ev.terminal = True
         events.append(ev)
