@@ -25,7 +25,7 @@ def test_modal_channels_are_the_state_displacements(wing):
     hist = simulate([Case(store_span=0.68, speed=22.0, gap_ratio=0.5, ic=InitialCondition.paper(3))], config=cfg,
                     duration=0.5, record_modes=True)
     N = wing.wing.n_modes
-    assert hist.sensor_names[-N:] == tuple(f"q{i + 1}" for i in range(N))
+    assert hist.sensor_names[-N:] == tuple(f"q{i + 1}" for i in range(N)) and hist.n_modal_channels == N
     q = hist.sensor_w[0][-N:]
     assert q.shape[1] == hist.tip_over_h[0].size
     x_end = hist.final_state[0][discrete_system(wing, 22.0, linear_spring=False).layout.q]
@@ -35,7 +35,8 @@ def test_modal_channels_are_the_state_displacements(wing):
     assert np.abs(tip - hist.tip_over_h[0]).max() <= 1e-5 * np.abs(tip).max()
     plain = simulate([Case(store_span=0.68, speed=22.0, gap_ratio=0.5, ic=InitialCondition.paper(3))], config=cfg,
                      duration=0.5)
-    assert plain.sensor_names == () and np.array_equal(plain.tip_over_h[0], hist.tip_over_h[0])
+    assert plain.sensor_names == () and plain.n_modal_channels == 0
+    assert np.array_equal(plain.tip_over_h[0], hist.tip_over_h[0])
 
 
 def test_seed_from_the_record_is_the_marched_on_seed(wing):
@@ -53,3 +54,22 @@ def test_seed_from_the_record_is_the_marched_on_seed(wing):
     assert abs(hb_a.tip_rms(ya) / hb_b.tip_rms(yb) - 1) < 1e-8
     assert abs(hb_a.omega(ya) / hb_b.omega(yb) - 1) < 1e-8
     assert np.abs(ya - yb).max() < 1e-3 * np.abs(yb).max()
+
+
+def test_named_sensors_are_not_taken_for_modes(wing):
+    """A named sensor whose name looks like a modal channel (``q1``) stays a sensor: the modal channels are the
+    last N, and the seed's displacements are ξ (the modes, then the store's pitch) whatever the sensors are."""
+    import dataclasses
+
+    from wingstore.analysis.branches.seeding import marched_runs
+    from wingstore.config import Sensor
+
+    cfg = dataclasses.replace(wing.config, sensors=(Sensor(name="q1", x=0.3, y=0.1),))
+    hist = simulate([Case(store_span=0.68, speed=22.0, gap_ratio=0.5, ic=InitialCondition.paper(3))], config=cfg,
+                    duration=0.5, record_modes=True)
+    N = wing.wing.n_modes
+    assert hist.n_modal_channels == N and len(hist.sensor_names) == N + 1
+    xi = marched_runs(hist)[0].xi
+    assert xi.shape[1] == N + 1
+    x_end = hist.final_state[0][discrete_system(wing, 22.0, linear_spring=False).layout.q]
+    assert np.abs(xi[-1, :N] - x_end).max() <= 1e-6 * np.abs(xi[:, :N]).max()

@@ -79,6 +79,8 @@ class TimeHistories:
     sensor_names: tuple = ()  #: the named sensors (``ModelConfig.sensors``)
     sensor_w: list | None = None  #: per case, (M, samples) displacement w at each sensor [m]
     sensor_accel: list | None = None  #: per case, (M, samples) acceleration at each sensor [m/s²]
+    #: how many of the sensor channels, the last ones, are the modal displacements q1..qN (``record_modes``)
+    n_modal_channels: int = 0
 
     def __len__(self) -> int:
         return len(self.cases)
@@ -456,6 +458,7 @@ def _histories(cases, glist, group_of, p, s, integrator, config, lam=None, err=N
         final_state=s.X_end[:C].copy(), lyapunov=lam, lyapunov_error=err, lyapunov_rounds=rounds,
         store_names=model0.config.store_names, betas_deg=betas if S else None, beta_rates_deg=rates if S else None,
         sensor_names=_sensor_rows(model0, M_s > model0.psi_sensors.shape[0])[1], sensor_w=sw, sensor_accel=sa,
+        n_modal_channels=M_s - model0.psi_sensors.shape[0],
     )
 
 

@@ -206,7 +206,7 @@ def marched_runs(hist, tail: float = 0.25) -> list:
     """The :class:`MarchedRun` of each record of ``hist`` (``simulate(..., record_modes=True)``), with the
     displacements ξ (the modes', then the stores' pitches) over the last ``tail`` of each record (the part a
     record is classified on, :func:`periodicity`), from which a seed's harmonics are fitted."""
-    N = 0 if hist.sensor_w is None else sum(1 for n in hist.sensor_names if n.startswith("q"))
+    N = hist.n_modal_channels
     runs = []
     for k, c in enumerate(hist.cases):
         xi = None
