@@ -11,6 +11,7 @@ import xarray as xr
 from wingstore.config import Sweep
 from wingstore.io.results import missing_metadata
 from wingstore import paper
+from wingstore.report.plan import COLUMNS
 from wingstore.reproduce import Plan, reproduce
 
 TINY = Plan(spans_linear=4, sweep=Sweep(speed_ratios=(0.5, 0.9, 1.1, 1.3), gap_ratios=(0.0, 0.5, 1.0), duration=2.0,
@@ -74,6 +75,13 @@ def test_report_lists_paper_numbers(report):
     up = rows["Up/Uf, y_s/c = 0.68, d = 0.5"]
     assert up["resolved"] is True and "continuation" in up["note"] and set(up["marched"].values()) == {None}
     assert all(isinstance(up[k], (float, str)) for k in ("paper_method", "converged", "large_deflection"))
+    # a switch bisected by marching carries the round-off sensitivity of such switches, not only its bracket
+    from wingstore.report.summary import MARCH_SWITCH_ROUNDOFF
+
+    for m, col in COLUMNS.items():
+        if f"{m}: bisection (march)" in up["note"]:
+            assert up["uncertainty"][col] >= MARCH_SWITCH_ROUNDOFF, (m, up["uncertainty"])
+    assert "bisection (march)" in up["note"]  # the tiny plan bisects this row for at least one model
     up = rows["Up/Uf, y_s/c = 0.42, d = 0.5"]
     assert up["resolved"] is False and up["paper_method"] is None and "not resolved" in up["note"]
     text = (out / "report.html").read_text()

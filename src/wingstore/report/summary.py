@@ -12,6 +12,13 @@ from .plan import COLUMNS, MODEL_NAMES, Plan
 from .studies import EXPERIMENT_ENSEMBLE
 
 
+#: U/Uf: how far a switch bisected by marching (a row fixed by "bisection (march)") moves with the arithmetic's
+#: round-off where I.C.1's march lies near a basin boundary: up to 0.017 measured between two runs that differ only
+#: in the engine's order of arithmetic (docs/validation.md, the round-off sensitivity of the march-bisected
+#: switches).  Such a row's uncertainty is the larger of this and half its final bracket.
+MARCH_SWITCH_ROUNDOFF = 0.02
+
+
 def _close(values, target, tol: float = 1e-6) -> np.ndarray:
     return np.abs(np.asarray(values, float) - target) <= tol * max(1.0, abs(target))
 
@@ -131,7 +138,10 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
                 break
             v, lo, hi, how = c
             vals[m] = round(v, 3) if np.isfinite(v) else "none found"
-            unc[COLUMNS[m]] = round(0.5 * (hi - lo), 4) if np.isfinite(v) else None
+            half = 0.5 * (hi - lo)
+            if how == "bisection (march)":
+                half = max(half, MARCH_SWITCH_ROUNDOFF)
+            unc[COLUMNS[m]] = round(half, 4) if np.isfinite(v) else None
             hows[m] = how
         else:
             for m in MODEL_NAMES:
