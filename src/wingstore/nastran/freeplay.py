@@ -234,7 +234,8 @@ class SpringSystem:
 
 
 def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: float | None = None, n_modes=None,
-                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None, load: str = "ring") -> SpringSystem:
+                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None, load: str = "ring",
+                  modes=None) -> SpringSystem:
     """The modal model of an imported aircraft with a named spring (CELAS ``spring`` or ``grids``; docs/nastran.md).
 
     Parameters
@@ -247,6 +248,9 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
         The spring's nominal stiffness (required where it is named by grids; a CELAS gives its own).
     n_modes : int, optional
         Keep the first n modes.
+    modes : sequence of int, optional
+        Keep these modes (0-based indices into the file's modes, instead of ``n_modes``): e.g. the elastic modes
+        of a free aircraft without its rigid-body ones (the body held in plunge and pitch).
     lat : RingLattice, optional
         The lattice on the file's panels (default built here).
     k_fit, lags
@@ -262,14 +266,22 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
     from .timedomain import DEFAULT_LAGS, rational_gaf
     from .vlm import gaf, ring_lattice
 
-    n = ac.n_modes if n_modes is None else int(n_modes)
-    if not 1 <= n <= ac.n_modes:
-        raise ConfigError(f"n_modes: must lie in [1, {ac.n_modes}] (got {n_modes})")
+    if modes is not None:
+        if n_modes is not None:
+            raise ConfigError("modes: give either modes or n_modes, not both")
+        sel = np.asarray(modes, dtype=int).ravel()
+        if sel.size == 0 or len(set(sel.tolist())) != sel.size or sel.min() < 0 or sel.max() >= ac.n_modes:
+            raise ConfigError(f"modes: distinct indices in [0, {ac.n_modes - 1}] (got {list(sel)})")
+        n = sel.size
+    else:
+        n = ac.n_modes if n_modes is None else int(n_modes)
+        if not 1 <= n <= ac.n_modes:
+            raise ConfigError(f"n_modes: must lie in [1, {ac.n_modes}] (got {n_modes})")
+        sel = np.arange(n)
     a, k_celas = spring_participation(ac, spring, grids=grids)
     k = k_celas if k_celas is not None else stiffness
     if k is None or not k > 0:
         raise ConfigError("stiffness: give the spring's nominal stiffness (positive) where it is named by grids")
-    sel = slice(0, n)
     a = a[sel]
     om = 2 * np.pi * np.asarray(ac.frequency_hz, float)[sel]
     M = np.eye(n) - fictitious_mass * np.outer(a, a)
@@ -282,7 +294,7 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
 
     with one_blas_thread():
         table = {float(x): gaf(ac, lat, float(x), load=load) for x in k_fit}
-    rfa = rational_gaf(lambda kk: (table[float(kk)][sel, sel] * s[:, None]) * s[None, :], k_fit, lat.refc,
+    rfa = rational_gaf(lambda kk: (table[float(kk)][np.ix_(sel, sel)] * s[:, None]) * s[None, :], k_fit, lat.refc,
                        DEFAULT_LAGS if lags is None else lags)
     return SpringSystem(M=M, K=K, C=C, a=a, stiffness=float(k), rfa=rfa, rhoref=float(ac.rhoref))
 

@@ -1,0 +1,486 @@
+"""Freeplay studies on an imported aircraft in the project's time-stepping scheme (docs/nastran.md).
+
+The modal equations of a :class:`~wingstore.nastran.freeplay.SpringSystem` (Roger's approximation of the deck's
+lattice forces, module docstring of :mod:`wingstore.nastran.timedomain`) are written as the project's one linear
+system, the implicit-midpoint map L1 xⁿ⁺¹ = L0 xⁿ + S f^{n+½} (``wingstore.coupling.DiscreteSystem``), with the
+state x = (η̇, η, x_1 … x_L) — velocities, modal displacements, one vector of lag states a lag:
+
+    E ẋ = A x + B f,   E = diag(M̄, I, I …),   M̄ = M − q (b/V)² A2,
+    A = [[−C̄, −K̄₀, q A_{2+1} … q A_{2+L}], [I, 0, 0 …], [I, 0, −(V/b) β_j I]],   B = [I, 0, 0]ᵀ,
+    L1 = E − ½Δt A,   L0 = E + ½Δt A,   S = Δt B,
+
+C̄ = C − q (b/V) A1 and K̄₀ = K − k a aᵀ − q A0: the named spring taken out of the modes' stiffness, and put back
+through its freeplay law as the project's :class:`~wingstore.analysis.branches.GapSpring` (f = −a f_s(aᵀη),
+stiffness k, gap δ) — the same force as the modes' linear spring plus
+:func:`~wingstore.nastran.freeplay.freeplay_correction`. Δt is one time step for all speeds (the aerodynamics
+are continuous in time here, not the built-in wing's lattice with Δt = Δx/U): :func:`time_step` puts
+``steps_per_period`` (default 40) steps in the period of the highest structural frequency kept.
+
+On this map run the built-in wing's studies: the harmonic balance of the map with pseudo-arclength continuation
+and Floquet multipliers by Hill's method (:func:`branches_hb`, ``wingstore.analysis.branches``), and a time march
+of many cases at once (:func:`march_cases`: the implicit-midpoint step of ``wingstore.analysis.scheme`` with the
+piecewise-linear spring solved exactly, vectorised over the cases), behind :func:`sweep` and :func:`basins`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..config import ConfigError
+
+__all__ = ["time_step", "discrete_system", "aircraft_problem", "branches_hb", "AircraftMarch", "march_cases",
+           "lco_record_metrics", "sweep", "basins", "STEPS_PER_PERIOD", "MAX_SPRING_OVER_GAP"]
+
+#: time steps in the period of the highest structural frequency kept (the midpoint rule's phase error
+#: (ωΔt)²/12 is 2e-3 there, and (f/f_max)² of that at a lower frequency f)
+STEPS_PER_PERIOD = 40
+#: a march whose spring deflection exceeds this many gaps is stopped as diverged
+MAX_SPRING_OVER_GAP = 1e3
+
+
+def _check_positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: expected a number (got {value!r})") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ConfigError(f"{name}: must be positive (got {value!r})")
+    return v
+
+
+def time_step(sysm, steps_per_period: int = STEPS_PER_PERIOD) -> float:
+    """Δt [s]: ``steps_per_period`` steps in the period of the highest natural frequency of (K, M) — the
+    structure with the spring engaged, the highest mode kept."""
+    import scipy.linalg as sla
+
+    if int(steps_per_period) < 4:
+        raise ConfigError(f"steps_per_period: at least 4 (got {steps_per_period})")
+    w2 = sla.eigh(sysm.K, sysm.M, eigvals_only=True)
+    f_max = math.sqrt(max(float(w2.max()), 0.0)) / (2 * math.pi)
+    if not f_max > 0:
+        raise ConfigError("steps_per_period: the modes kept have no elastic frequency to resolve")
+    return 1.0 / (int(steps_per_period) * f_max)
+
+
+def discrete_system(sysm, speed: float, dt: float, density: float | None = None):
+    """The implicit-midpoint map of ``sysm`` at ``speed`` [m/s] (module docstring): a
+    :class:`~wingstore.coupling.DiscreteSystem` given by its matrices, the named spring left out of K.
+
+    Parameters
+    ----------
+    sysm : SpringSystem
+        The aircraft's modal model with its spring (``wingstore.nastran.freeplay.spring_system``).
+    speed : float
+        Flight speed V [m/s].
+    dt : float
+        Time step Δt [s] (:func:`time_step`).
+    density : float, optional
+        Air density [kg/m³] (default the file's RHOREF).
+    """
+    from ..coupling import DiscreteSystem
+
+    V = _check_positive("speed", speed)
+    dt = _check_positive("dt", dt)
+    rho = sysm.rhoref if density is None else _check_positive("density", density)
+    rfa = sysm.rfa
+    n = sysm.M.shape[0]
+    L = len(rfa.lags)
+    b = 0.5 * rfa.refc
+    q = 0.5 * rho * V * V
+    Mb = sysm.M - q * (b / V) ** 2 * rfa.A[2]
+    Cb = sysm.C - q * (b / V) * rfa.A[1]
+    K0 = sysm.K - sysm.stiffness * np.outer(sysm.a, sysm.a) - q * rfa.A[0]
+    N = n * (2 + L)
+    vel, dis = slice(0, n), slice(n, 2 * n)
+    E = np.eye(N)
+    E[vel, vel] = Mb
+    A = np.zeros((N, N))
+    A[vel, vel], A[vel, dis] = -Cb, -K0
+    A[dis, vel] = np.eye(n)
+    for j, beta in enumerate(rfa.lags):
+        lag = slice((2 + j) * n, (3 + j) * n)
+        A[vel, lag] = q * rfa.A[3 + j]
+        A[lag, vel] = np.eye(n)
+        A[lag, lag] = -(V / b) * float(beta) * np.eye(n)
+    S = np.zeros((N, n))
+    S[vel] = dt * np.eye(n)
+    return DiscreteSystem(speed=V, dt=dt, L1=E - 0.5 * dt * A, L0=E + 0.5 * dt * A, S=S)
+
+
+def aircraft_problem(sysm, gap: float, *, dt: float | None = None, density: float | None = None,
+                     flutter_speeds=None):
+    """The :class:`~wingstore.analysis.branches.BranchProblem` of ``sysm`` with its spring's freeplay gap δ [m].
+
+    ξ = η (the modal displacements), the spring a :class:`~wingstore.analysis.branches.GapSpring` (k, a, δ); the
+    outputs are the spring's deflection x_s = a·η over the gap (``tip`` = a, ``length`` = δ: the Dataset's
+    ``w_tip_*_over_h`` are x_s/δ, renamed by :func:`branches_hb`). ``flutter_speeds`` [m/s], if given, are
+    scanned for the linear flutter speed with the spring engaged (``SpringSystem.flutter_speed``).
+    """
+    from ..analysis.branches import BranchProblem, GapSpring
+
+    gap = _check_positive("gap", gap)
+    dt = time_step(sysm) if dt is None else _check_positive("dt", dt)
+    if density is not None:
+        _check_positive("density", density)
+    n = sysm.M.shape[0]
+    L = len(sysm.rfa.lags)
+    a = np.asarray(sysm.a, float)
+    scale = float(np.abs(a).max())
+    if not scale > 0:
+        raise ConfigError("spring: the spring does not deflect in any mode kept (its participation is zero)")
+    uf = ff = None
+    if flutter_speeds is not None:
+        from .timedomain import flutter_speed_ss, state_space
+
+        rho = density or sysm.rhoref
+        uf = flutter_speed_ss(sysm.M, sysm.K, sysm.C, sysm.rfa, rho, flutter_speeds)
+        if uf is not None:
+            e = np.linalg.eigvals(state_space(sysm.M, sysm.K, sysm.C, sysm.rfa, uf, rho).S)
+            e = e[e.imag > 0]
+            ff = float(e[np.argmax(e.real)].imag / (2 * np.pi))
+    return BranchProblem(
+        n_dof=n, state_size=n * (2 + L), displacement=np.arange(n, 2 * n), velocity=np.arange(n),
+        system_at=lambda U: discrete_system(sysm, U, dt, density),
+        spring=GapSpring(stiffness=float(sysm.stiffness), vector=a, gap=gap), tip=a, length=gap,
+        dof_scale=np.full(n, 1.0 / scale), flutter_speed=uf, flutter_frequency_hz=ff,
+        attrs=dict(gap_m=gap, dt_s=dt, density_kg_m3=float(density or sysm.rhoref),
+                   spring_stiffness=float(sysm.stiffness), n_modes=n))
+
+
+#: the branch Dataset's wing names -> the aircraft's (the outputs are the spring's deflection over the gap)
+_RENAME = {"w_tip_rms_over_h": "spring_rms_over_gap", "w_tip_peak_over_h": "spring_peak_over_gap",
+           "w_tip_mean_over_h": "spring_mean_over_gap", "fold_w_tip_rms_over_h": "fold_spring_rms_over_gap",
+           "bifurcation_w_tip_rms_over_h": "bifurcation_spring_rms_over_gap",
+           "grazing_w_tip_rms_over_h": "grazing_spring_rms_over_gap"}
+
+
+def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float | None = None,
+                density: float | None = None, starts=("engaged", "inside"), stability: bool = True,
+                **continuation):
+    """LCO branches of the aircraft's map in the flight speed, with Floquet stability, as an xarray Dataset.
+
+    The harmonic balance of ``wingstore.analysis.branches`` on :func:`aircraft_problem`: the onsets of the rest
+    points with the spring engaged on a gap edge (where a static load holds one) and inside the gap (the
+    spring-free system about η = 0), each continued over ``speed_range`` (V_min, V_max) [m/s] with ``harmonics``
+    H, every point's Floquet multipliers by Hill's method (the onsets scanned every 1 m/s of the range, then
+    refined). ``continuation`` goes to ``continue_branch`` (``max_points``, ``ds_max``, …).
+
+    Returns the Dataset of ``branches_dataset`` with the spring's deflection over the gap
+    (``spring_rms_over_gap``, ``spring_peak_over_gap``, …) in place of the wing's tip deflection, and no store
+    pitch (``beta_*`` dropped).
+    """
+    import time
+
+    from ..analysis.branches import branches_dataset, trace_branches
+
+    t0 = time.perf_counter()
+    try:
+        lo, hi = (float(v) for v in speed_range)
+    except (TypeError, ValueError):
+        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
+    if not (isinstance(harmonics, (int, np.integer)) and 1 <= int(harmonics) <= 60):
+        raise ConfigError(f"harmonics: an integer in [1, 60] (got {harmonics!r})")
+    problem = aircraft_problem(sysm, gap, dt=dt, density=density, flutter_speeds=np.linspace(lo, hi, 41))
+    branches, onsets = trace_branches(problem, (lo, hi), int(harmonics), starts=tuple(starts), stability=stability,
+                                      onset_range=(lo, hi), **continuation)
+    for br in branches:  # the points inside the range asked for
+        def inside(y, hb=br.hb):
+            return lo <= hb.speed(y) <= hi
+
+        br.points = [p for p in br.points if inside(p.y)]
+        br.folds = [f for f in br.folds if inside(f.y)]
+        br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
+        br.grazing = [g for g in br.grazing if inside(g["point"].y)]
+    ds = branches_dataset(problem, branches, onsets)
+    ds = ds.drop_vars([k for k in ds.data_vars if k.startswith(("beta_", "fold_beta"))])
+    ds = ds.rename({k: v for k, v in _RENAME.items() if k in ds.variables})
+    for k in ("spring_rms_over_gap", "spring_peak_over_gap", "spring_mean_over_gap"):
+        ds[k].attrs["long_name"] = ds[k].attrs["long_name"].replace("wing-tip displacement", "spring deflection "
+                                                                    "x_s = a.eta").replace("plate thickness h", "gap")
+    ds.attrs.update(speed_min_m_s=lo, speed_max_m_s=hi, seconds=time.perf_counter() - t0,
+                    model="imported aircraft: Roger's approximation of the lattice forces on the file's panels, "
+                          "implicit-midpoint map with a fixed time step (wingstore.nastran.studies)")
+    return ds
+
+
+# --------------------------------------------------------------------------------------------- the march
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class AircraftMarch:
+    """Marched cases: ``spring`` (n_cases, n_samples) the spring deflection x_s [m] every ``every`` steps of
+    ``dt`` [s], from t = 0; ``status`` per case ("ok" or "diverged": |x_s| above ``MAX_SPRING_OVER_GAP`` gaps or
+    not finite, its record NaN from there); ``final`` (n_cases, state) the last state; ``speed``, ``gap`` per case."""
+
+    spring: np.ndarray
+    dt: float
+    every: int
+    status: np.ndarray
+    final: np.ndarray
+    speed: np.ndarray
+    gap: np.ndarray
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times [s]."""
+        return np.arange(self.spring.shape[1]) * self.dt * self.every
+
+
+def _solve_spring(s_lin, c, k, gap):
+    """s + c f_s(s) = s_lin for the continuous freeplay law f_s (``FreeplayLaw``'s: k (s − δ) above δ, 0 inside,
+    k (s + δ) below −δ), exactly, piece by piece (1 + c k > 0: one root)."""
+    ck = c * k
+    up = (s_lin + ck * gap) / (1 + ck)
+    dn = (s_lin - ck * gap) / (1 + ck)
+    return np.where(s_lin > gap, up, np.where(s_lin < -gap, dn, s_lin))
+
+
+def march_cases(sysm, speeds, gaps, eta0, duration: float, *, dt: float | None = None, density: float | None = None,
+                every: int = 1, systems=None) -> AircraftMarch:
+    """March many cases of ``sysm`` at once by the implicit-midpoint map of :func:`discrete_system`.
+
+    The step is ``wingstore.analysis.scheme.MidpointStep``'s, xⁿ⁺¹ = Φxⁿ + Γf with f = −a f_s(s) at the midpoint
+    spring deflection s = a·½(ηⁿ + ηⁿ⁺¹): f lies along a, so the step is the scalar equation s + c f_s(s) = s_lin
+    (c = ½ a·Γ_d a, s_lin the midpoint deflection of the linear step), solved exactly on the law's linear pieces —
+    the same discrete solution as the reference step solved to round-off. Cases are grouped by speed (one Φ
+    each), every group one matrix product a step.
+
+    Parameters
+    ----------
+    speeds, gaps : array_like (n_cases,)
+        Flight speed [m/s] and freeplay gap δ [m] of each case (broadcast together with ``eta0``'s rows).
+    eta0 : array_like (n_cases, n_modes) or (n_modes,)
+        Initial modal displacements (velocities and lag states zero).
+    duration : float
+        [s]; ``every``: keep every n-th sample.
+    systems : dict, optional
+        {speed: DiscreteSystem} already built (else built here with ``dt`` and ``density``).
+    """
+    from ..nonlinear import FreeplayLaw
+
+    duration = _check_positive("duration", duration)
+    dt = time_step(sysm) if dt is None else _check_positive("dt", dt)
+    n = sysm.M.shape[0]
+    eta0 = np.atleast_2d(np.asarray(eta0, float))
+    speeds, gaps = np.broadcast_arrays(np.asarray(speeds, float).ravel(), np.asarray(gaps, float).ravel())
+    m = max(speeds.size, eta0.shape[0])
+    speeds, gaps = np.broadcast_to(speeds, (m,)).copy(), np.broadcast_to(gaps, (m,)).copy()
+    eta0 = np.broadcast_to(eta0, (m, n))
+    for name, v in (("speed", speeds), ("gap", gaps)):
+        if not np.all(np.isfinite(v) & (v > 0)):
+            raise ConfigError(f"{name}: every value must be positive (got {v[~(np.isfinite(v) & (v > 0))][0]!r})")
+    if eta0.shape[1] != n:
+        raise ConfigError(f"eta0: {n} modal displacements a case (got {eta0.shape[1]})")
+    k = float(sysm.stiffness)
+    law = FreeplayLaw(stiffness=k)  # the law the branches use (GapSpring's); _solve_spring inverts it
+    a = np.asarray(sysm.a, float)
+    n_steps = int(math.ceil(duration / dt))
+    every = int(every)
+    n_rec = n_steps // every + 1
+    size = n * (2 + len(sysm.rfa.lags))
+    rec = np.full((m, n_rec), np.nan)
+    final = np.full((m, size), np.nan)
+    status = np.full(m, "ok", dtype=object)
+    dis = slice(n, 2 * n)
+    systems = {} if systems is None else dict(systems)
+    for U in np.unique(speeds):
+        idx = np.flatnonzero(speeds == U)
+        sy = systems.get(float(U)) or discrete_system(sysm, float(U), dt, density)
+        Phi, Gam = sy.Phi, sy.Gamma
+        Ga = Gam @ a  # the state's response to a unit force along a
+        c = 0.5 * float(a @ Ga[dis])
+        if not 1 + c * k > 0:
+            raise ConfigError(f"dt: the step's spring equation has no unique root at {U:g} m/s (1 + c k <= 0)")
+        PhiT = Phi.T
+        ad = np.zeros(size)
+        ad[dis] = a
+        g = gaps[idx]
+        X = np.zeros((idx.size, size))
+        X[:, dis] = eta0[idx]
+        alive = np.ones(idx.size, bool)
+        rec[idx, 0] = X @ ad
+        for step in range(1, n_steps + 1):
+            Xl = X @ PhiT
+            s_lin = 0.5 * (X @ ad + Xl @ ad)
+            s = _solve_spring(s_lin, c, k, g)
+            fs = law.force(s, g)
+            X = Xl - fs[:, None] * Ga[None, :]
+            if step % every == 0:
+                xs = X @ ad
+                bad = ~(np.isfinite(xs) & (np.abs(xs) <= MAX_SPRING_OVER_GAP * g)) & alive
+                if bad.any():
+                    alive &= ~bad
+                    X[bad] = 0.0
+                rec[idx[alive], step // every] = xs[alive]
+        final[idx[alive]] = X[alive]
+        status[idx[~alive]] = "diverged"
+    return AircraftMarch(spring=rec, dt=dt, every=every, status=status, final=final, speed=speeds, gap=gaps)
+
+
+def lco_record_metrics(x_over_gap: np.ndarray, dt: float, window: float = 0.25) -> dict:
+    """What a march's record of the spring deflection (over the gap) settles to: over its last ``window``, the
+    class of ``wingstore.analysis.branches.seeding.periodicity`` (rest, periodic, aperiodic; its transient told
+    apart as decaying or growing by the swing of the window before),
+    the amplitude (half the peak-to-peak), the mean, the rms about the mean and the frequency [Hz] from the
+    mean crossings."""
+    from ..analysis.branches.seeding import periodicity
+
+    x = np.asarray(x_over_gap, float)
+    x = x[np.isfinite(x)]
+    if x.size < 16:
+        return dict(kind="diverged", amplitude=math.nan, mean=math.nan, rms=math.nan, frequency_hz=math.nan)
+    kind, _, period, _ = periodicity(x, None, dt, window)
+    start = int((1 - window) * x.size)
+    w = x[start:]
+    if kind == "transient":  # which way: the last window's swing against the one before it
+        before = x[max(0, start - w.size):start]
+        kind = "decaying" if np.ptp(w) < np.ptp(before) else "growing"
+    y = w - w.mean()
+    up = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    if up.size >= 2:
+        tc = up + (-y[up]) / (y[up + 1] - y[up])
+        f = float((up.size - 1) / ((tc[-1] - tc[0]) * dt))
+    else:
+        f = math.nan
+    return dict(kind=kind, amplitude=0.5 * float(np.ptp(w)), mean=float(w.mean()), rms=float(np.sqrt(np.mean(y * y))),
+                frequency_hz=f if kind != "rest" else math.nan)
+
+
+def _initial(sysm, x0_over_gap, gap):
+    """The minimum-norm modal displacement with the spring deflected x0 gaps (as ``freeplay-lco --x0``)."""
+    a = np.asarray(sysm.a, float)
+    return np.outer(np.asarray(x0_over_gap, float) * gap, a / float(a @ a))
+
+
+def sweep(sysm, speeds, gaps, x0_over_gap=(5.0,), duration: float = 20.0, *, dt: float | None = None,
+          density: float | None = None, window: float = 0.25):
+    """A sweep of the aircraft's march over speeds × gaps × initial deflections, as an xarray Dataset.
+
+    Each case starts from the spring deflected ``x0_over_gap`` gaps along its participation (the minimum-norm
+    modal displacement that gives it), marches ``duration`` [s] (:func:`march_cases`, all cases at once) and is
+    measured over the last ``window`` of its record (:func:`lco_record_metrics`). Dimensions ``speed``, ``gap``,
+    ``ic``; every variable has ``units`` and ``long_name``.
+    """
+    import xarray as xr
+
+    speeds = np.atleast_1d(np.asarray(speeds, float))
+    gaps = np.atleast_1d(np.asarray(gaps, float))
+    x0 = np.atleast_1d(np.asarray(x0_over_gap, float))
+    for name, v in (("speeds", speeds), ("gaps", gaps)):
+        if v.size == 0 or not np.all(np.isfinite(v) & (v > 0)):
+            raise ConfigError(f"{name}: every value must be positive (got {v.tolist()!r})")
+    if x0.size == 0 or not np.all(np.isfinite(x0)):
+        raise ConfigError(f"x0_over_gap: finite values (got {x0.tolist()!r})")
+    dt = time_step(sysm) if dt is None else _check_positive("dt", dt)
+    S, G, X = np.meshgrid(speeds, gaps, x0, indexing="ij")
+    eta0 = np.concatenate([_initial(sysm, [xx], gg) for xx, gg in zip(X.ravel(), G.ravel())])
+    run = march_cases(sysm, S.ravel(), G.ravel(), eta0, duration, dt=dt, density=density)
+    shape = S.shape
+    out = {k: np.full(shape, np.nan) for k in ("amplitude", "mean", "rms", "frequency_hz")}
+    kind = np.empty(shape, dtype=object)
+    for i, idx in enumerate(np.ndindex(shape)):
+        if run.status[i] != "ok":
+            kind[idx] = "diverged"
+            continue
+        mtr = lco_record_metrics(run.spring[i] / G.ravel()[i], dt, window)
+        kind[idx] = mtr.pop("kind")
+        for k2, v in mtr.items():
+            out[k2][idx] = v
+    dims = ("speed", "gap", "ic")
+    ds = xr.Dataset(coords={"speed": ("speed", speeds, dict(units="m/s", long_name="flight speed")),
+                            "gap": ("gap", gaps, dict(units="m", long_name="freeplay gap delta")),
+                            "ic": ("ic", x0, dict(units="1", long_name="initial spring deflection / gap"))})
+    ds["amplitude_over_gap"] = (dims, out["amplitude"], dict(units="1", long_name="spring deflection: half the "
+                                                             "peak-to-peak over the last window / gap"))
+    ds["mean_over_gap"] = (dims, out["mean"], dict(units="1", long_name="mean spring deflection / gap"))
+    ds["rms_over_gap"] = (dims, out["rms"], dict(units="1", long_name="spring deflection rms about its mean / gap"))
+    ds["frequency_hz"] = (dims, out["frequency_hz"], dict(units="Hz", long_name="frequency from the mean crossings"))
+    ds["status"] = (dims, kind.astype(str), dict(units="1", long_name="rest | periodic | decaying | growing | "
+                                                 "aperiodic | diverged (wingstore.analysis.branches.seeding.periodicity)"))
+    ds.attrs.update(duration_s=float(duration), dt_s=dt, window=float(window), n_modes=int(sysm.M.shape[0]),
+                    density_kg_m3=float(density or sysm.rhoref), spring_stiffness=float(sysm.stiffness),
+                    scheme="implicit midpoint, exact piecewise-linear spring (wingstore.nastran.studies)")
+    return ds
+
+
+def basins(sysm, speed: float, gap: float, amplitudes, modes=None, duration: float = 20.0, *,
+           dt: float | None = None, density: float | None = None, window: float = 0.25, same_tol: float = 0.02):
+    """The attractor reached from each point of a grid of initial amplitudes of two modes, as an xarray Dataset.
+
+    ``modes`` (i, j): the two modal coordinates set at t = 0 (default the two in which the spring participates
+    most), each over ``amplitudes`` × δ/|a_i| (so a unit amplitude of either deflects the spring by one gap);
+    every point is marched ``duration`` s (:func:`march_cases`, the grid at once) and classed: ``rest``, an
+    attractor index (``attractor`` ≥ 0: periodic records whose amplitude and frequency agree within
+    ``same_tol`` relative are the same attractor, numbered by amplitude), or -1 (decaying, growing,
+    aperiodic, diverged: ``kind`` says which).
+    """
+    import xarray as xr
+
+    speed, gap = _check_positive("speed", speed), _check_positive("gap", gap)
+    amp = np.atleast_1d(np.asarray(amplitudes, float))
+    if amp.size == 0 or not np.all(np.isfinite(amp)):
+        raise ConfigError(f"amplitudes: finite values (got {amp.tolist()!r})")
+    a = np.asarray(sysm.a, float)
+    n = a.size
+    if modes is None:
+        modes = tuple(int(i) for i in np.argsort(-np.abs(a))[:2])
+    if len(modes) != 2 or not all(0 <= int(i) < n for i in modes) or modes[0] == modes[1]:
+        raise ConfigError(f"modes: two distinct mode indices in [0, {n - 1}] (got {modes!r})")
+    i, j = (int(v) for v in modes)
+    if a[i] == 0 or a[j] == 0:
+        raise ConfigError(f"modes: the spring does not deflect in mode {i if a[i] == 0 else j}")
+    dt = time_step(sysm) if dt is None else _check_positive("dt", dt)
+    A1, A2 = np.meshgrid(amp, amp, indexing="ij")
+    eta0 = np.zeros((A1.size, n))
+    eta0[:, i] = A1.ravel() * gap / abs(a[i])
+    eta0[:, j] = A2.ravel() * gap / abs(a[j])
+    run = march_cases(sysm, speed, gap, eta0, duration, dt=dt, density=density)
+    kinds, amps, freqs = [], np.full(A1.size, np.nan), np.full(A1.size, np.nan)
+    for c in range(A1.size):
+        if run.status[c] != "ok":
+            kinds.append("diverged")
+            continue
+        mtr = lco_record_metrics(run.spring[c] / gap, dt, window)
+        kinds.append(mtr["kind"])
+        amps[c], freqs[c] = mtr["amplitude"], mtr["frequency_hz"]
+    att = np.full(A1.size, -1, np.int64)
+    found = []  # (amplitude, frequency) of each attractor
+    for c in np.flatnonzero(np.array(kinds) == "periodic"):
+        for q, (fa, ff) in enumerate(found):
+            if abs(amps[c] / fa - 1) <= same_tol and abs(freqs[c] / ff - 1) <= same_tol:
+                att[c] = q
+                break
+        else:
+            found.append((amps[c], freqs[c]))
+            att[c] = len(found) - 1
+    order = np.argsort([f[0] for f in found]) if found else np.array([], int)
+    remap = np.full(len(found) + 1, -1)
+    remap[order] = np.arange(len(found))
+    att = np.where(att >= 0, remap[att], -1)
+    kind_arr = np.array(kinds, dtype=object)
+    att = np.where(kind_arr == "rest", -2, att)
+    shape = A1.shape
+    dims = ("amplitude_1", "amplitude_2")
+    ds = xr.Dataset(coords={
+        "amplitude_1": ("amplitude_1", amp, dict(units="1", long_name=f"initial mode {i} displacement x |a_{i}| / gap")),
+        "amplitude_2": ("amplitude_2", amp, dict(units="1", long_name=f"initial mode {j} displacement x |a_{j}| / gap"))})
+    ds["attractor"] = (dims, att.reshape(shape), dict(units="1", long_name="attractor index by amplitude (>= 0), "
+                                                      "-2 rest, -1 none settled (see kind)"))
+    ds["kind"] = (dims, kind_arr.reshape(shape).astype(str), dict(units="1", long_name="rest | periodic | "
+                                                                  "decaying | growing | aperiodic | diverged"))
+    ds["amplitude_over_gap"] = (dims, amps.reshape(shape), dict(units="1", long_name="settled spring deflection, "
+                                                                "half the peak-to-peak / gap"))
+    ds["frequency_hz"] = (dims, freqs.reshape(shape), dict(units="Hz", long_name="settled frequency"))
+    srt = [found[q] for q in order]
+    ds["attractor_amplitude_over_gap"] = ("attractor_index", np.array([f[0] for f in srt], float),
+                                          dict(units="1", long_name="each attractor's amplitude / gap"))
+    ds["attractor_frequency_hz"] = ("attractor_index", np.array([f[1] for f in srt], float),
+                                    dict(units="Hz", long_name="each attractor's frequency"))
+    ds.attrs.update(speed_m_s=speed, gap_m=gap, modes=[i, j], duration_s=float(duration), dt_s=dt,
+                    n_modes=int(n), density_kg_m3=float(density or sysm.rhoref))
+    return ds

@@ -1,0 +1,178 @@
+"""Freeplay studies on an imported aircraft (docs/nastran.md, "Freeplay studies on an imported aircraft"): the BAH
+wing with its tail (MSC Nastran's public example, tests/data/nastran_bah), a torsional spring with freeplay at the
+wing root (R2 from grid 2 to grid 1: the root bay's twist) taken as half of that bay's torsional stiffness GJ/L, on
+a reduced basis of its first two bending and first torsion modes (the body's plunge and pitch held: their
+flight-mechanics root is unstable at every speed). The implicit-midpoint map of the aircraft, its harmonic-balance
+branches with Floquet stability, the batched march, sweeps and basins, each against an independent computation:
+the describing function, SciPy's DOP853 on the continuous equations, the project's reference time step."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from wingstore.config import ConfigError
+from wingstore.nastran import studies
+from wingstore.nastran.freeplay import spring_system
+from wingstore.nastran.modal import import_nastran
+
+BAH = Path(__file__).parent / "data" / "nastran_bah" / "modes_f06"
+GJ_L = 70e9 / 2.6 * 2.52e-3 / 2.286  # [N m/rad]: G J / L of the root bay (CBAR 101, PBAR 201, MAT1 501)
+SPRING = dict(grids=(2, 5, 1, 5), stiffness=0.5 * GJ_L)
+MODES = [2, 3, 5]  # first bending, first torsion, second bending (the in-plane mode 4 has no aerodynamics)
+GAP = 1e-3  # [rad]; piecewise linear: amplitudes scale with the gap
+SPEED = 320.0  # [m/s]: between the spring-free onset (263.8 m/s) and the engaged flutter speed (~365 m/s)
+
+
+@pytest.fixture(scope="module")
+def bah():
+    return import_nastran(BAH / "BAH_Plane.bdf", BAH / "BAH_Plane.f06")
+
+
+@pytest.fixture(scope="module")
+def sysm(bah):
+    return spring_system(bah, modes=MODES, **SPRING)
+
+
+def test_the_map_is_the_state_space_by_the_midpoint_rule(sysm):
+    """The discrete system (spring removed from K, to be put back by its freeplay law) against the continuous
+    state space of the same equations with the spring free (``timedomain.state_space``, another state order):
+    the implicit midpoint maps each root λ to z = (1 + λΔt/2)/(1 − λΔt/2) exactly, so the spectra agree to
+    round-off (1e-9 relative, measured 1e-13)."""
+    from wingstore.nastran.timedomain import state_space
+
+    dt = studies.time_step(sysm)
+    f_max = np.sqrt(np.max(np.diag(sysm.K))) / (2 * np.pi)
+    assert dt == pytest.approx(1 / (studies.STEPS_PER_PERIOD * f_max), rel=1e-12)
+    K0 = sysm.K - sysm.stiffness * np.outer(sysm.a, sysm.a)
+    lam = np.linalg.eigvals(state_space(sysm.M, K0, sysm.C, sysm.rfa, SPEED, sysm.rhoref).S)
+    z = np.sort_complex((1 + 0.5 * dt * lam) / (1 - 0.5 * dt * lam))
+    zd = np.sort_complex(studies.discrete_system(sysm, SPEED, dt).eigenvalues())
+    assert np.abs(zd - z).max() < 1e-9
+
+
+@pytest.fixture(scope="module")
+def branch(sysm):
+    from wingstore.analysis.branches import trace_branches
+
+    out = {}
+    for H in (1, 7):
+        p = studies.aircraft_problem(sysm, GAP)
+        brs, onsets = trace_branches(p, (250.0, 330.0), H, starts=("inside",), onset_range=(250.0, 330.0),
+                                     stability=H > 1, stability_every=3, max_points=80)
+        out[H] = (brs[0], onsets)
+    return out
+
+
+def test_harmonic_balance_at_one_harmonic_is_the_describing_function(sysm, branch):
+    """At H = 1 the harmonic balance with the exact contact integrals is the describing function of the same
+    law, so its orbit at 320 m/s must be the describing-function LCO of ``SpringSystem.lcos`` (the continuous
+    state space of the same rational approximation): they differ by the map's O((ωΔt)²) (ωΔt = 0.054 here,
+    (ωΔt)²/8 = 4e-4) and the bisection's tolerance (1e-4 in k_eq/k); bound 1e-3 in amplitude, measured 2e-5.
+    The branch starts at the spring-free onset inside the gap (the linear flutter speed of the free system)."""
+    br, onsets = branch[1]
+    lcos = sysm.lcos(SPEED, GAP)
+    assert len(lcos) == 1 and lcos[0]["stable"]
+    o = br.hb.outputs(br.at_speed(SPEED))
+    assert abs(o["x_max_over_gap"] / (lcos[0]["amplitude_m"] / GAP) - 1) < 1e-3
+    # the inside onset: the spring-free system's flutter speed (continuous state space), within the map's O((ωΔt)²)
+    free = brentq(lambda v: sysm.growth(v, 0.0), 250.0, 280.0, xtol=1e-6)
+    assert onsets["inside"].speed == pytest.approx(free, rel=2e-3)
+    assert onsets["engaged"].speed is None  # no static load holds the spring on a gap edge
+
+
+def test_stable_branch_point_equals_the_dop853_march(sysm, branch):
+    """At H = 7 the branch point at 320 m/s (Floquet: stable) against SciPy's DOP853 on the continuous equations
+    (``SpringSystem.simulate``, rtol 1e-8), settled from the spring deflected 3 gaps: within 1 % in amplitude and
+    frequency (the issue's; measured 2e-4 and 3e-4: the map's O((ωΔt)²) and the settling of the march)."""
+    br, _ = branch[7]
+    o = br.hb.outputs(br.at_speed(SPEED))
+    near = [p for p in br.points if p.floquet is not None and abs(br.hb.speed(p.y) - SPEED) < 10.0]
+    assert near and all(p.floquet.max_growth() < 0.05 for p in near)
+    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
+    run = sysm.simulate(SPEED, GAP, eta0, 12.0)
+    m = studies.lco_record_metrics(run.spring / GAP, run.t[1] - run.t[0], 0.25)
+    assert run.status == "ok" and m["kind"] == "periodic"
+    assert abs(o["w_tip_peak_over_h"] / m["amplitude"] - 1) < 0.01
+    assert abs(o["frequency_hz"] / m["frequency_hz"] - 1) < 0.01
+    # and the one-harmonic amplitude is not the settled one to this precision: the harmonics matter here
+    assert abs(branch[1][0].hb.outputs(branch[1][0].at_speed(SPEED))["x_max_over_gap"] / m["amplitude"] - 1) > 1e-3
+
+
+def test_batched_march_is_the_reference_midpoint_step(sysm):
+    """The batched march (exact piecewise-linear solve of the step's spring equation) against the project's
+    reference step (``wingstore.analysis.floquet.march``: MidpointStep, Newton to round-off) on the same map, two
+    cases at two speeds at once over 600 steps through many contacts: 1e-9 of the amplitude (measured ~1e-13)."""
+    from wingstore.analysis.floquet import march
+
+    p = studies.aircraft_problem(sysm, GAP)
+    dt = studies.time_step(sysm)
+    eta0 = np.outer([3.0, -2.0], sysm.a * (GAP / float(sysm.a @ sysm.a)))
+    run = studies.march_cases(sysm, [SPEED, 280.0], GAP, eta0, 600 * dt, dt=dt)
+    for c, U in enumerate((SPEED, 280.0)):
+        x0 = np.zeros(p.state_size)
+        x0[p.displacement] = eta0[c]
+        X = march(p, U, x0, run.spring.shape[1] - 1)
+        ref = X[:, p.displacement] @ sysm.a
+        assert np.abs(run.spring[c] - ref).max() < 1e-9 * np.abs(ref).max()
+
+
+def test_march_against_dop853_and_its_time_step_convergence(sysm):
+    """The batched march at 320 m/s from 3 gaps, 12 s, against DOP853 (as above): amplitude and frequency within
+    1 % (the issue's; measured 4e-4, 2e-4), and halving Δt moves the amplitude by less than 1e-3 and toward the
+    DOP853 value (the scheme's second order)."""
+    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
+    dt = studies.time_step(sysm)
+    ref = sysm.simulate(SPEED, GAP, eta0, 12.0)
+    mr = studies.lco_record_metrics(ref.spring / GAP, ref.t[1] - ref.t[0], 0.25)
+    m = {}
+    for h in (dt, dt / 2):
+        r = studies.march_cases(sysm, SPEED, GAP, eta0, 12.0, dt=h)
+        m[h] = studies.lco_record_metrics(r.spring[0] / GAP, h, 0.25)
+        assert m[h]["kind"] == "periodic"
+        assert abs(m[h]["amplitude"] / mr["amplitude"] - 1) < 0.01
+        assert abs(m[h]["frequency_hz"] / mr["frequency_hz"] - 1) < 0.01
+    assert abs(m[dt / 2]["amplitude"] / m[dt]["amplitude"] - 1) < 1e-3
+    assert abs(m[dt / 2]["amplitude"] - mr["amplitude"]) < abs(m[dt]["amplitude"] - mr["amplitude"])
+
+
+def test_sweep_over_speeds_and_gaps(sysm):
+    """A sweep: below the spring-free onset (250 m/s) every case decays; at 320 m/s an LCO whose
+    amplitude over the gap does not depend on the gap (the law is homogeneous of degree one in (x, δ): 1e-9,
+    round-off) and equals the describing-function amplitude within 1 % (its harmonics); above the engaged
+    flutter speed (400 m/s) it grows (0.1 1/s: not yet past the divergence bound of 1000 gaps in 12 s). Units and long names on every variable."""
+    ds = studies.sweep(sysm, [250.0, SPEED, 400.0], [GAP, 2.5 * GAP], x0_over_gap=(3.0,), duration=12.0)
+    st = ds["status"].values
+    assert (st[0] == "decaying").all() and (st[1] == "periodic").all() and (st[2] == "growing").all()
+    A = ds["amplitude_over_gap"].values[1, :, 0]
+    assert abs(A[1] / A[0] - 1) < 1e-9
+    assert abs(A[0] / (sysm.lcos(SPEED, GAP)[0]["amplitude_m"] / GAP) - 1) < 0.01
+    for v in list(ds.data_vars) + list(ds.coords):
+        assert "units" in ds[v].attrs and "long_name" in ds[v].attrs, v
+
+
+def test_basins_of_the_two_most_participating_modes(sysm):
+    """The basin map at 320 m/s: inside the gap the spring-free aircraft flutters, so every start but the rest
+    point itself goes to the one stable LCO (the describing function has one at this speed), and the origin
+    stays at rest exactly (25 s: the slowest start, one gap in mode 1, settles by then; at 12 s it still grows)."""
+    ds = studies.basins(sysm, SPEED, GAP, [0.0, 1.0, 4.0], duration=25.0)
+    att = ds["attractor"].values
+    assert att[0, 0] == -2 and ds["kind"].values[0, 0] == "rest"
+    assert (att.ravel()[1:] == 0).all() and ds.sizes["attractor_index"] == 1
+    assert list(ds.attrs["modes"]) == [1, 2]  # torsion, then second bending (|a| largest)
+    assert float(ds["attractor_amplitude_over_gap"][0]) == pytest.approx(
+        sysm.lcos(SPEED, GAP)[0]["amplitude_m"] / GAP, rel=0.01)
+
+
+def test_bad_inputs_are_refused_before_any_work(sysm, bah):
+    for call, msg in ((lambda: studies.aircraft_problem(sysm, 0.0), "gap: must be positive"),
+                      (lambda: studies.discrete_system(sysm, -1.0, 1e-3), "speed: must be positive"),
+                      (lambda: studies.sweep(sysm, [0.0], [GAP]), "speeds: every value must be positive"),
+                      (lambda: studies.sweep(sysm, [SPEED], [-GAP]), "gaps: every value must be positive"),
+                      (lambda: studies.basins(sysm, SPEED, GAP, [1.0], modes=(1, 1)), "modes: two distinct"),
+                      (lambda: studies.branches_hb(sysm, GAP, (400.0, 300.0)), "speed_range: need 0 < lo < hi"),
+                      (lambda: spring_system(bah, spring=7, modes=MODES), "spring: CELAS 7 is not in the modal file"),
+                      (lambda: spring_system(bah, modes=[2, 2], **SPRING), "modes: distinct indices")):
+        with pytest.raises(ConfigError, match=msg):
+            call()
