@@ -82,7 +82,16 @@ def test_harmonic_balance_at_one_harmonic_is_the_describing_function(sysm, branc
     assert onsets["engaged"].speed is None  # no static load holds the spring on a gap edge
 
 
-def test_stable_branch_point_equals_the_dop853_march(sysm, branch):
+@pytest.fixture(scope="module")
+def dop853(sysm):
+    """SciPy's DOP853 on the continuous equations at 320 m/s from the spring deflected 3 gaps, 12 s, settled."""
+    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
+    run = sysm.simulate(SPEED, GAP, eta0, 12.0)
+    assert run.status == "ok"
+    return eta0, studies.lco_record_metrics(run.spring / GAP, run.t[1] - run.t[0], 0.25)
+
+
+def test_stable_branch_point_equals_the_dop853_march(branch, dop853):
     """At H = 7 the branch point at 320 m/s (Floquet: stable) against SciPy's DOP853 on the continuous equations
     (``SpringSystem.simulate``, rtol 1e-8), settled from the spring deflected 3 gaps: within 1 % in amplitude and
     frequency (the issue's; measured 2e-4 and 3e-4: the map's O((ωΔt)²) and the settling of the march)."""
@@ -90,10 +99,8 @@ def test_stable_branch_point_equals_the_dop853_march(sysm, branch):
     o = br.hb.outputs(br.at_speed(SPEED))
     near = [p for p in br.points if p.floquet is not None and abs(br.hb.speed(p.y) - SPEED) < 10.0]
     assert near and all(p.floquet.max_growth() < 0.05 for p in near)
-    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
-    run = sysm.simulate(SPEED, GAP, eta0, 12.0)
-    m = studies.lco_record_metrics(run.spring / GAP, run.t[1] - run.t[0], 0.25)
-    assert run.status == "ok" and m["kind"] == "periodic"
+    m = dop853[1]
+    assert m["kind"] == "periodic"
     assert abs(o["w_tip_peak_over_h"] / m["amplitude"] - 1) < 0.01
     assert abs(o["frequency_hz"] / m["frequency_hz"] - 1) < 0.01
     # and the one-harmonic amplitude is not the settled one to this precision: the harmonics matter here
@@ -118,14 +125,12 @@ def test_batched_march_is_the_reference_midpoint_step(sysm):
         assert np.abs(run.spring[c] - ref).max() < 1e-9 * np.abs(ref).max()
 
 
-def test_march_against_dop853_and_its_time_step_convergence(sysm):
+def test_march_against_dop853_and_its_time_step_convergence(sysm, dop853):
     """The batched march at 320 m/s from 3 gaps, 12 s, against DOP853 (as above): amplitude and frequency within
     1 % (the issue's; measured 4e-4, 2e-4), and halving Δt moves the amplitude by less than 1e-3 and toward the
     DOP853 value (the scheme's second order)."""
-    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
+    eta0, mr = dop853
     dt = studies.time_step(sysm)
-    ref = sysm.simulate(SPEED, GAP, eta0, 12.0)
-    mr = studies.lco_record_metrics(ref.spring / GAP, ref.t[1] - ref.t[0], 0.25)
     m = {}
     for h in (dt, dt / 2):
         r = studies.march_cases(sysm, SPEED, GAP, eta0, 12.0, dt=h)
@@ -176,3 +181,35 @@ def test_bad_inputs_are_refused_before_any_work(sysm, bah):
                       (lambda: spring_system(bah, modes=[2, 2], **SPRING), "modes: distinct indices")):
         with pytest.raises(ConfigError, match=msg):
             call()
+
+
+def test_clearance_degenerate_is_the_deterministic_march_bit_for_bit(sysm):
+    """A point-mass gap at one speed: every sample is the sweep's march of that case, bit for bit, P is 0 or 1 on
+    either side of its amplitude, and the allowable freeplay is the gap at which that amplitude meets the limit
+    (homogeneity: limit / (amplitude over the gap), to round-off)."""
+    ref = studies.sweep(sysm, [SPEED], [GAP], x0_over_gap=(5.0,), duration=12.0)
+    A = float(ref["amplitude_over_gap"].values[0, 0, 0])
+    for limit, p in ((0.9 * A * GAP, 1.0), (1.1 * A * GAP, 0.0)):
+        ds = studies.clearance(sysm, GAP, limit, speeds=[SPEED], samples=8, sampler="random", x0_over_gap=5.0,
+                               duration=12.0)
+        assert np.all(ds["amplitude_over_gap"].values == A)
+        assert float(ds["probability"][0]) == p
+        assert float(ds["allowable_gap_value_m"][0]) == pytest.approx(limit / A, rel=1e-12)
+
+
+def test_clearance_with_the_gap_and_the_speed_uncertain(sysm):
+    """Gap and speed drawn together (Latin hypercube): the estimate lies in its 95 % interval, every sample's
+    exceedance is its amplitude against the limit, and at the allowable gap the empirical probability (the samples'
+    critical gaps below it) is below p*, just above it not (``clearance.stats.crossing``'s definition)."""
+    from wingstore.clearance.spec import Distribution
+
+    gap = Distribution(name="uniform", params=(("low", 0.5 * GAP), ("high", 2.0 * GAP)))
+    speed = Distribution(name="uniform", params=(("low", 280.0), ("high", 340.0)))
+    ds = studies.clearance(sysm, gap, 3e-3, speed=speed, samples=8, sampler="lhs", p_star=0.25, duration=8.0)
+    p, lo, hi = (float(ds[k][0]) for k in ("probability", "probability_ci_low", "probability_ci_high"))
+    hit = ds["amplitude_m"].values[0] > 3e-3
+    assert p == hit.mean() and lo <= p <= hi and 0 < p < 1
+    g_star = float(ds["allowable_gap_value_m"][0])
+    assert np.isfinite(g_star)
+    crit = ds["critical_gap_m"].values[0]
+    assert np.mean(crit < g_star) < 0.25 <= np.mean(crit < np.nextafter(g_star, np.inf) * (1 + 1e-12))
