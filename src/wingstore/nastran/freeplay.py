@@ -301,12 +301,13 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
 
 def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiffness=None, gap: float, speed: float,
                          density: float | None = None, n_modes=None, fictitious_mass: float = 0.0,
-                         duration: float = 0.0, x0: float = 5.0, branches=None) -> dict:
+                         duration: float = 0.0, x0: float = 5.0, branches=None, modes=None) -> dict:
     """What ``wingstore freeplay-lco`` reports (docs/nastran.md): the flutter speeds with the spring engaged and
     free (scanned from 0.2 to 2 times ``speed``), every describing-function LCO at ``speed``, for
     ``duration`` > 0 [s] the amplitude of a march from the spring deflected ``x0`` gaps along its participation
     (the minimum-norm modal displacement that gives it) and, for ``branches = (lo, hi, n)``, the LCO branches
-    (:meth:`SpringSystem.branches`) at n speeds from lo to hi [m/s]."""
+    (:meth:`SpringSystem.branches`) at n speeds from lo to hi [m/s]. ``modes``: the modes kept (0-based indices,
+    instead of ``n_modes``; :func:`spring_system`)."""
     import time
 
     if not gap > 0:
@@ -323,7 +324,7 @@ def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiff
             raise ConfigError(f"branches: expected 0 < LO < HI and N >= 2 (got {lo:g} {hi:g} {n_speeds})")
     t0 = time.perf_counter()
     sysm = spring_system(ac, spring, grids=grids, stiffness=stiffness, n_modes=n_modes,
-                         fictitious_mass=fictitious_mass)
+                         fictitious_mass=fictitious_mass, modes=modes)
     speeds = np.linspace(0.2 * speed, 2.0 * speed, 46)
     out = {"modes": int(sysm.M.shape[0]), "spring_stiffness": sysm.stiffness, "gap": gap, "speed_m_s": speed,
            "density_kg_m3": density or sysm.rhoref, "rfa_fit_error": sysm.rfa.fit_error,
