@@ -213,3 +213,18 @@ def test_clearance_with_the_gap_and_the_speed_uncertain(sysm):
     assert np.isfinite(g_star)
     crit = ds["critical_gap_m"].values[0]
     assert np.mean(crit < g_star) < 0.25 <= np.mean(crit < np.nextafter(g_star, np.inf) * (1 + 1e-12))
+
+
+def test_branches_dataset_with_seeds_from_the_batched_march(sysm):
+    """``branches_hb``: the Hopf-started branch (spring-free onset, H = 3) in the aircraft's names and units, every
+    point stable (Floquet), and the marched attractors at 280 and 300 m/s (seeds from 3 gaps) found on that
+    branch, not continued again: their march amplitude is that branch's orbit (the seeding's own 2 % match)."""
+    ds = studies.branches_hb(sysm, GAP, (255.0, 305.0), 3, seed_speeds=[280.0, 300.0], seed_x0=(3.0,),
+                             seed_duration=25.0)
+    assert ds.sizes["branch"] == 1 and str(ds["branch_start"].values[0]) == "inside"
+    n = int(ds["n_points"][0])
+    assert n > 5 and bool(ds["stable"].values[0, :n].all())
+    assert "spring_rms_over_gap" in ds and not any(k.startswith(("beta_", "w_tip")) for k in ds.data_vars)
+    assert ds["spring_rms_over_gap"].attrs["long_name"].startswith("spring deflection")
+    assert list(ds["marched_kind"].values) == ["periodic", "periodic"]
+    assert list(ds["marched_branch"].values) == [0, 0] and not ds["marched_seeded"].values.any()

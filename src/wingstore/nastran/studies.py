@@ -159,7 +159,7 @@ _RENAME = {"w_tip_rms_over_h": "spring_rms_over_gap", "w_tip_peak_over_h": "spri
 
 def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float | None = None,
                 density: float | None = None, starts=("engaged", "inside"), stability: bool = True,
-                **continuation):
+                seed_speeds=None, seed_x0=(1.5, 3.0, 6.0), seed_duration: float = 20.0, **continuation):
     """LCO branches of the aircraft's map in the flight speed, with Floquet stability, as an xarray Dataset.
 
     The harmonic balance of ``wingstore.analysis.branches`` on :func:`aircraft_problem`: the onsets of the rest
@@ -167,6 +167,11 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     spring-free system about η = 0), each continued over ``speed_range`` (V_min, V_max) [m/s] with ``harmonics``
     H, every point's Floquet multipliers by Hill's method (the onsets scanned every 1 m/s of the range, then
     refined). ``continuation`` goes to ``continue_branch`` (``max_points``, ``ds_max``, …).
+
+    ``seed_speeds`` [m/s]: also continue, both ways in speed, every periodic attractor of a march at these speeds
+    from the spring deflected ``seed_x0`` gaps (``seed_duration`` s each; :func:`march_cases`, all at once) that
+    lies on no branch yet (``wingstore.analysis.branches.seeded``); the Dataset then has the ``marched`` records
+    and the branch each lies on.
 
     Returns the Dataset of ``branches_dataset`` with the spring's deflection over the gap
     (``spring_rms_over_gap``, ``spring_peak_over_gap``, …) in place of the wing's tip deflection, and no store
@@ -188,6 +193,14 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     problem = aircraft_problem(sysm, gap, dt=dt, density=density, flutter_speeds=np.linspace(lo, hi, 41))
     branches, onsets = trace_branches(problem, (lo, hi), int(harmonics), starts=tuple(starts), stability=stability,
                                       onset_range=(lo, hi), **continuation)
+    orbits = None
+    if seed_speeds is not None:
+        from ..analysis.branches.seeded import seeded_branches
+
+        runs = _marched_runs(sysm, problem, seed_speeds, seed_x0, seed_duration, density)
+        new, orbits, bands = seeded_branches(problem, runs, int(harmonics), (lo, hi), known=branches,
+                                             stability=stability, **continuation)
+        branches = branches + new
     for br in branches:  # the points inside the range asked for
         def inside(y, hb=br.hb):
             return lo <= hb.speed(y) <= hi
@@ -197,6 +210,12 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
         br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
         br.grazing = [g for g in br.grazing if inside(g["point"].y)]
     ds = branches_dataset(problem, branches, onsets)
+    if orbits is not None:
+        from ..analysis.branches.seeded import add_march
+
+        add_march(ds, orbits, bands)
+        ds = ds.rename({k: k.replace("w_tip_rms_over_h", "spring_rms_over_gap") for k in ds.variables
+                        if k.startswith("marched_") and "w_tip_rms_over_h" in k})
     ds = ds.drop_vars([k for k in ds.data_vars if k.startswith(("beta_", "fold_beta"))])
     ds = ds.rename({k: v for k, v in _RENAME.items() if k in ds.variables})
     for k in ("spring_rms_over_gap", "spring_peak_over_gap", "spring_mean_over_gap"):
@@ -206,6 +225,21 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
                     model="imported aircraft: Roger's approximation of the lattice forces on the file's panels, "
                           "implicit-midpoint map with a fixed time step (wingstore.nastran.studies)")
     return ds
+
+
+def _marched_runs(sysm, problem, speeds, x0_over_gap, duration, density):
+    """The seeds' records (``seeding.MarchedRun``) from :func:`march_cases`: every speed × initial deflection."""
+    from ..analysis.branches.seeding import MarchedRun
+
+    speeds = np.atleast_1d(np.asarray(speeds, float))
+    x0 = np.atleast_1d(np.asarray(x0_over_gap, float))
+    S, X = (v.ravel() for v in np.meshgrid(speeds, x0, indexing="ij"))
+    gap = problem.gap
+    dt = problem.system(float(speeds[0])).dt
+    run = march_cases(sysm, S, gap, _initial(sysm, X, gap), duration, dt=dt, density=density)
+    return [MarchedRun(speed=float(S[c]), ic=f"x0={X[c]:g}", dt=dt, tip_over_h=run.spring[c] / gap, beta_deg=None,
+                       final_state=run.final[c] if run.status[c] == "ok" else None, status=str(run.status[c]))
+            for c in range(S.size)]
 
 
 # --------------------------------------------------------------------------------------------- the march
