@@ -530,56 +530,23 @@ def import_nastran_cmd(deck, modes_file, out_file, subcase, flutter_sid, summary
 @click.option("--x0", type=FINITE, default=5.0, show_default=True, help="Initial spring deflection / gap.")
 @click.option("--branches", type=(FINITE, FINITE, int), default=None,
               help="Also the describing-function LCO branches at N speeds from LO to HI [m/s].")
-@click.option("--modes", "mode_list", default=None,
-              help="Keep these modes (0-based, comma-separated, e.g. 2,3,5) instead of --n-modes.")
-@click.option("--study", type=click.Choice(["harmonic-balance", "sweep", "basins", "clearance"]), default=None,
-              help="Run a study on the aircraft's implicit-midpoint map instead of the summary (docs/nastran.md).")
-@click.option("--speed-range", type=(FINITE, FINITE), default=None,
-              help="harmonic-balance, sweep: LO HI [m/s].")
-@click.option("--harmonics", type=int, default=9, show_default=True, help="harmonic-balance: harmonics H.")
-@click.option("--n-speeds", type=int, default=9, show_default=True, help="sweep: speeds over --speed-range.")
-@click.option("--amplitude-max", type=FINITE, default=5.0, show_default=True,
-              help="basins: the grid of initial amplitudes 0..A of the two modes (gaps of spring deflection).")
-@click.option("--n-grid", type=int, default=5, show_default=True, help="basins: points a side.")
-@click.option("--limit", type=FINITE, default=None, help="clearance: the LCO amplitude limit [m or rad].")
-@click.option("--gap-range", type=(FINITE, FINITE), default=None, help="clearance: the gap uniform in LO HI.")
-@click.option("--samples", type=int, default=32, show_default=True, help="clearance: Latin hypercube samples.")
-@click.option("--p-star", type=FINITE, default=0.05, show_default=True,
-              help="clearance: the allowable gap keeps P(LCO above the limit) below this.")
-@click.option("--out", "out_file", type=click.Path(dir_okay=False), default=None,
-              help="With --study: write its Dataset (NetCDF) here.")
 @json_option
 def freeplay_lco(modal_file, spring_id, grids, stiffness, gap, speed, density, n_modes, fictitious_mass, duration,
-                 x0, branches, mode_list, study, speed_range, harmonics, n_speeds, amplitude_max, n_grid, limit,
-                 gap_range, samples, p_star, out_file, as_json):
+                 x0, branches, as_json):
     """Freeplay LCO in a named spring of an imported aircraft (a modal file of import-nastran; docs/nastran.md):
-    flutter speeds with the spring engaged and free, the describing-function LCOs, and a time march; with
-    --study the harmonic-balance branches with Floquet stability, a sweep, basins or a clearance."""
+    flutter speeds with the spring engaged and free, the describing-function LCOs, and a time march."""
     from .nastran.freeplay import freeplay_lco_summary
     from .nastran.modal import read_modal
 
-    modes = None
-    if mode_list is not None:
-        try:
-            modes = [int(v) for v in mode_list.split(",")]
-        except ValueError:
-            raise ConfigError(f"modes: comma-separated integers (got {mode_list!r})") from None
-    if study is not None:
-        from .nastran.studies import study_summary
-
-        _emit(study_summary(read_modal(modal_file), study, spring=spring_id, grids=grids, stiffness=stiffness,
-                            gap=gap, speed=speed, density=density, n_modes=n_modes, modes=modes,
-                            fictitious_mass=fictitious_mass, speed_range=speed_range, n_speeds=n_speeds,
-                            harmonics=harmonics, duration=duration or 20.0, x0=x0, amplitude_max=amplitude_max,
-                            n_grid=n_grid, limit=limit, gap_range=gap_range, samples=samples, p_star=p_star,
-                            out=out_file), as_json)
-        return
-    if out_file is not None:
-        raise ConfigError("out: only with --study")
     out = freeplay_lco_summary(read_modal(modal_file), spring=spring_id, grids=grids, stiffness=stiffness, gap=gap,
                                speed=speed, density=density, n_modes=n_modes, fictitious_mass=fictitious_mass,
-                               duration=duration, x0=x0, branches=branches, modes=modes)
+                               duration=duration, x0=x0, branches=branches)
     _emit(out, as_json)
+
+
+from .nastran.cli_studies import register as _register_aircraft_studies  # noqa: E402
+
+_register_aircraft_studies(cli, FINITE, json_option, _emit)  # ``freeplay-study``: the aircraft's studies
 
 
 def _fail(message: str, code: int = 2) -> None:

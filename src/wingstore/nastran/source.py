@@ -115,7 +115,7 @@ def aircraft_refusal(source, study: str, root_chord: float) -> str | None:
     Every study of a case runs on the built-in plate — the case's planform, its vortex lattice of one streamwise
     box length in the plane z = 0 and its discrete-time ROM, the engine — with the file's modes in place of the
     plate's; an aircraft's own panels fit none of it. Its flutter (PK on its panels) and its freeplay (in a spring
-    of its own: describing-function LCOs over speed, time marches, and with ``freeplay-lco --study`` the
+    of its own: describing-function LCOs over speed, time marches, and with ``freeplay-study`` the
     harmonic-balance branches with Floquet stability, sweeps, basins and clearance on the aircraft's own map,
     ``wingstore.nastran.studies``) run from the file itself (docs/nastran.md).
     """
@@ -129,7 +129,8 @@ def aircraft_refusal(source, study: str, root_chord: float) -> str | None:
             f"points not in the plate's plane z = 0: up to {np.abs(z).max():.3g} m off): run its PK flutter with "
             f"`wingstore import-nastran DECK --modes F06 --flutter SID` and its freeplay with `wingstore freeplay-lco "
             f"{Path(source).name} --spring EID` (a CELAS of the deck, or --grids G1 C1 G2 C2 --stiffness K; "
-            f"--study harmonic-balance, sweep, basins or clearance runs those studies on the aircraft's own panels)")
+            f"`wingstore freeplay-study {Path(source).name} harmonic-balance|sweep|basins|clearance` runs those studies "
+            f"on the aircraft's own panels)")
 
 
 def model_on_source(source, config):

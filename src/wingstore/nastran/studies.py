@@ -665,16 +665,16 @@ def clearance(sysm, gap, limit: float, *, speeds=None, speed=None, samples: int 
 
 # --------------------------------------------------------------------------------------------- command line
 
-#: the studies ``wingstore freeplay-lco`` runs on an aircraft besides its summary
+#: the studies ``wingstore freeplay-study`` runs on an aircraft
 STUDIES = ("harmonic-balance", "sweep", "basins", "clearance")
 
 
-def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, gap: float, speed: float,
+def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, gap: float, speed: float | None = None,
                   density: float | None = None, n_modes=None, modes=None, fictitious_mass: float = 0.0,
                   speed_range=None, n_speeds: int = 9, harmonics: int = 9, duration: float = 20.0,
                   x0: float = 5.0, amplitude_max: float = 5.0, n_grid: int = 5, limit: float | None = None,
                   gap_range=None, samples: int = 32, seed: int = 0, p_star: float = 0.05, out=None) -> dict:
-    """What ``wingstore freeplay-lco ... --study STUDY`` runs and prints (docs/nastran.md): ``study`` one of
+    """What ``wingstore freeplay-study aircraft.nc STUDY ...`` runs and prints (docs/nastran.md): ``study`` one of
     :data:`STUDIES` on the aircraft's spring system (``spring_system``), its Dataset written atomically to
     ``out`` (NetCDF) if given. Every input is checked before any work.
 
@@ -692,7 +692,10 @@ def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, ga
     if study not in STUDIES:
         raise ConfigError(f"study: unknown study {study!r} (known: {', '.join(STUDIES)})")
     gap = _check_positive("gap", gap)
-    speed = _check_positive("speed", speed)
+    if study in ("basins", "clearance"):
+        if speed is None:
+            raise ConfigError(f"speed: {study} needs the airspeed [m/s]")
+        speed = _check_positive("speed", speed)
     if density is not None:
         _check_positive("density", density)
     duration = _check_positive("duration", duration)
