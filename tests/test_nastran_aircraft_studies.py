@@ -146,7 +146,8 @@ def test_sweep_over_speeds_and_gaps(sysm):
     """A sweep: below the spring-free onset (250 m/s) every case decays; at 320 m/s an LCO whose
     amplitude over the gap does not depend on the gap (the law is homogeneous of degree one in (x, δ): 1e-9,
     round-off) and equals the describing-function amplitude within 1 % (its harmonics); above the engaged
-    flutter speed (400 m/s) it grows (0.1 1/s: not yet past the divergence bound of 1000 gaps in 12 s). Units and long names on every variable."""
+    flutter speed (400 m/s) it grows (0.1 1/s: not yet past the divergence bound of 1000 gaps in 12 s). Units and
+    long names on every variable."""
     ds = studies.sweep(sysm, [250.0, SPEED, 400.0], [GAP, 2.5 * GAP], x0_over_gap=(3.0,), duration=12.0)
     st = ds["status"].values
     assert (st[0] == "decaying").all() and (st[1] == "periodic").all() and (st[2] == "growing").all()
@@ -228,3 +229,29 @@ def test_branches_dataset_with_seeds_from_the_batched_march(sysm):
     assert ds["spring_rms_over_gap"].attrs["long_name"].startswith("spring deflection")
     assert list(ds["marched_kind"].values) == ["periodic", "periodic"]
     assert list(ds["marched_branch"].values) == [0, 0] and not ds["marched_seeded"].values.any()
+
+
+@pytest.mark.slow
+def test_all_elastic_modes_branch_and_march_against_dop853(bah):
+    """The seven elastic modes (2, 3, 5-9; Δt = 0.78 ms for the 32 Hz mode) at 280 m/s: the H = 7 branch point
+    (Floquet stable) and the batched march against DOP853 settled from 3 δ over 20 s, within 1 % in amplitude and
+    frequency (measured: branch −0.26 %, −0.02 %; march +0.02 %, −0.01 %); the describing function is 4 % above
+    them here (2.384 δ against 2.296 δ: the harmonics it leaves out). ~45 s."""
+    from wingstore.analysis.branches import trace_branches
+
+    sysm = spring_system(bah, modes=[2, 3, 5, 6, 7, 8, 9], **SPRING)
+    U = 280.0
+    eta0 = sysm.a * (3 * GAP / float(sysm.a @ sysm.a))
+    ref = sysm.simulate(U, GAP, eta0, 20.0)
+    mr = studies.lco_record_metrics(ref.spring / GAP, ref.t[1] - ref.t[0], 0.25)
+    run = studies.march_cases(sysm, U, GAP, eta0, 20.0)
+    m = studies.lco_record_metrics(run.spring[0] / GAP, run.dt, 0.25)
+    brs, _ = trace_branches(studies.aircraft_problem(sysm, GAP), (200.0, 300.0), 7, starts=("inside",),
+                            onset_range=(200.0, 300.0), stability_every=3, max_points=120)
+    br = brs[0]
+    o = br.hb.outputs(br.at_speed(U))
+    near = [p for p in br.points if p.floquet is not None and abs(br.hb.speed(p.y) - U) < 10.0]
+    assert near and all(p.floquet.max_growth() < 0.05 for p in near)
+    for got in ((o["w_tip_peak_over_h"], o["frequency_hz"]), (m["amplitude"], m["frequency_hz"])):
+        assert abs(got[0] / mr["amplitude"] - 1) < 0.01 and abs(got[1] / mr["frequency_hz"] - 1) < 0.01
+    assert abs(sysm.lcos(U, GAP)[0]["amplitude_m"] / GAP / mr["amplitude"] - 1) > 0.02

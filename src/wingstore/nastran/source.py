@@ -129,8 +129,8 @@ def aircraft_refusal(source, study: str, root_chord: float) -> str | None:
             f"points not in the plate's plane z = 0: up to {np.abs(z).max():.3g} m off): run its PK flutter with "
             f"`wingstore import-nastran DECK --modes F06 --flutter SID` and its freeplay with `wingstore freeplay-lco "
             f"{Path(source).name} --spring EID` (a CELAS of the deck, or --grids G1 C1 G2 C2 --stiffness K; "
-            f"`wingstore freeplay-study {Path(source).name} harmonic-balance|sweep|basins|clearance` runs those studies "
-            f"on the aircraft's own panels)")
+            f"`wingstore freeplay-study {Path(source).name} harmonic-balance|sweep|basins|clearance` runs those "
+            f"studies on the aircraft's own panels)")
 
 
 def model_on_source(source, config):

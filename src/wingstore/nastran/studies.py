@@ -32,7 +32,8 @@ import numpy as np
 from ..config import ConfigError
 
 __all__ = ["time_step", "discrete_system", "aircraft_problem", "branches_hb", "AircraftMarch", "march_cases",
-           "lco_record_metrics", "sweep", "basins", "clearance", "study_summary", "STUDIES", "STEPS_PER_PERIOD", "MAX_SPRING_OVER_GAP"]
+           "lco_record_metrics", "sweep", "basins", "clearance", "study_summary", "STUDIES", "STEPS_PER_PERIOD",
+           "MAX_SPRING_OVER_GAP"]
 
 #: time steps in the period of the highest structural frequency kept (the midpoint rule's phase error
 #: (ωΔt)²/12 is 2e-3 there, and (f/f_max)² of that at a lower frequency f)
@@ -439,7 +440,8 @@ def sweep(sysm, speeds, gaps, x0_over_gap=(5.0,), duration: float = 20.0, *, dt:
     ds["rms_over_gap"] = (dims, out["rms"], dict(units="1", long_name="spring deflection rms about its mean / gap"))
     ds["frequency_hz"] = (dims, out["frequency_hz"], dict(units="Hz", long_name="frequency from the mean crossings"))
     ds["status"] = (dims, kind.astype(str), dict(units="1", long_name="rest | periodic | decaying | growing | "
-                                                 "aperiodic | diverged (wingstore.analysis.branches.seeding.periodicity)"))
+                                                 "aperiodic | diverged (wingstore.analysis.branches.seeding."
+                                                 "periodicity)"))
     ds.attrs.update(duration_s=float(duration), dt_s=dt, window=float(window), n_modes=int(sysm.M.shape[0]),
                     density_kg_m3=float(density or sysm.rhoref), spring_stiffness=float(sysm.stiffness),
                     scheme="implicit midpoint, exact piecewise-linear spring (wingstore.nastran.studies)")
@@ -505,8 +507,10 @@ def basins(sysm, speed: float, gap: float, amplitudes, modes=None, duration: flo
     shape = A1.shape
     dims = ("amplitude_1", "amplitude_2")
     ds = xr.Dataset(coords={
-        "amplitude_1": ("amplitude_1", amp, dict(units="1", long_name=f"initial mode {i} displacement x |a_{i}| / gap")),
-        "amplitude_2": ("amplitude_2", amp, dict(units="1", long_name=f"initial mode {j} displacement x |a_{j}| / gap"))})
+        "amplitude_1": ("amplitude_1", amp, dict(units="1",
+                                                 long_name=f"initial mode {i} displacement x |a_{i}| / gap")),
+        "amplitude_2": ("amplitude_2", amp, dict(units="1",
+                                                 long_name=f"initial mode {j} displacement x |a_{j}| / gap"))})
     ds["attractor"] = (dims, att.reshape(shape), dict(units="1", long_name="attractor index by amplitude (>= 0), "
                                                       "-2 rest, -1 none settled (see kind)"))
     ds["kind"] = (dims, kind_arr.reshape(shape).astype(str), dict(units="1", long_name="rest | periodic | "
