@@ -40,6 +40,7 @@ def test_sweep_from_the_command_line_writes_its_dataset(bah_nc, tmp_path, capsys
     assert got["status"] == ["decaying", "periodic"] and got["out"] == str(out) and got["modes"] == 3
     with xr.open_dataset(out) as ds:
         assert ds["amplitude_over_gap"].attrs["units"] == "1" and ds["frequency_hz"].attrs["units"] == "Hz"
+        assert ds.attrs["spring"] == "grids [2, 5, 1, 5]" and ds.attrs["source_deck"].endswith("BAH_Plane.bdf")
         assert got["amplitude_over_gap"] == ds["amplitude_over_gap"].values[:, 0, 0].tolist()
     assert not list(tmp_path.glob("*.tmp*"))
 

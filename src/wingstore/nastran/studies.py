@@ -773,6 +773,13 @@ def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, ga
                        allowable_gap_m=float(ds["allowable_gap_value_m"][0]),
                        allowable_gap_ci_m=[float(ds["allowable_gap_ci_low_m"][0]),
                                            float(ds["allowable_gap_ci_high_m"][0])])
+    from .. import __version__
+
+    ds.attrs.update(wingstore_version=__version__, study=study, source_deck=str(ac.attrs.get("source_deck", "")),
+                    source_modes=str(ac.attrs.get("source_modes", "")),
+                    spring=f"CELAS {spring}" if spring is not None else f"grids {list(grids)}",
+                    modes_kept=str(list(modes) if modes is not None else (n_modes or "all")),
+                    reference="docs/nastran.md, freeplay studies on an imported aircraft")
     if out is not None:
         from ..io.results import write_dataset
 
