@@ -76,9 +76,10 @@ def test_harmonic_balance_at_one_harmonic_is_the_describing_function(sysm, branc
     assert len(lcos) == 1 and lcos[0]["stable"]
     o = br.hb.outputs(br.at_speed(SPEED))
     assert abs(o["x_max_over_gap"] / (lcos[0]["amplitude_m"] / GAP) - 1) < 1e-3
-    # the inside onset: the spring-free system's flutter speed (continuous state space), within the map's O((ωΔt)²)
-    free = brentq(lambda v: sysm.growth(v, 0.0), 250.0, 280.0, xtol=1e-6)
-    assert onsets["inside"].speed == pytest.approx(free, rel=2e-3)
+    # the inside onset: the spring-free system's flutter speed (continuous state space); the midpoint rule's map
+    # z = (1 + λΔt/2)/(1 − λΔt/2) sends Re λ = 0 to |z| = 1 exactly, so the onset is the same speed (measured 1e-12)
+    free = brentq(lambda v: sysm.growth(v, 0.0), 250.0, 280.0, xtol=1e-9)
+    assert onsets["inside"].speed == pytest.approx(free, rel=1e-7)
     assert onsets["engaged"].speed is None  # no static load holds the spring on a gap edge
 
 
@@ -105,6 +106,28 @@ def test_stable_branch_point_equals_the_dop853_march(branch, dop853):
     assert abs(o["frequency_hz"] / m["frequency_hz"] - 1) < 0.01
     # and the one-harmonic amplitude is not the settled one to this precision: the harmonics matter here
     assert abs(branch[1][0].hb.outputs(branch[1][0].at_speed(SPEED))["x_max_over_gap"] / m["amplitude"] - 1) > 1e-3
+
+
+def test_harmonic_balance_converges_at_second_order_in_the_time_step(sysm, dop853):
+    """The branch point at 320 m/s (H = 5) with Δt, Δt/2, Δt/4: amplitude and frequency change by successive
+    differences in the ratio 4 (the midpoint rule's second order; measured 3.97 and 4.0), and the Richardson
+    extrapolated frequency is the settled DOP853 record's to 1e-4 (measured 3.10968 against 3.10971 Hz: 1e-5; the
+    record's mean-crossing frequency over 3 s is good to about that)."""
+    from wingstore.analysis.branches import trace_branches
+
+    dt = studies.time_step(sysm)
+    out = []
+    for h in (dt, dt / 2, dt / 4):
+        p = studies.aircraft_problem(sysm, GAP, dt=h)
+        brs, _ = trace_branches(p, (250.0, 330.0), 5, starts=("inside",), onset_range=(250.0, 330.0),
+                                stability=False, max_points=80)
+        o = brs[0].hb.outputs(brs[0].at_speed(SPEED))
+        out.append((o["w_tip_peak_over_h"], o["frequency_hz"]))
+    A, f = np.array(out).T
+    for v in (A, f):
+        ratio = (v[0] - v[1]) / (v[1] - v[2])
+        assert 3.5 < ratio < 4.5, ratio
+    assert abs((f[2] + (f[2] - f[1]) / 3) / dop853[1]["frequency_hz"] - 1) < 1e-4
 
 
 def test_batched_march_is_the_reference_midpoint_step(sysm):
