@@ -251,6 +251,9 @@ def test_branches_dataset_with_seeds_from_the_batched_march(sysm):
     assert n > 5 and bool(ds["stable"].values[0, :n].all())
     assert "spring_rms_over_gap" in ds and not any(k.startswith(("beta_", "w_tip")) for k in ds.data_vars)
     assert ds["spring_rms_over_gap"].attrs["long_name"].startswith("spring deflection")
+    # the engaged flutter speed: zero growth of the continuous state space with the spring engaged
+    uf = brentq(lambda v: sysm.growth(v, 1.0), 300.0, 400.0, xtol=1e-9)
+    assert float(ds["flutter_speed_m_s"]) == pytest.approx(uf, rel=1e-6) and uf > 305.0
     assert list(ds["marched_kind"].values) == ["periodic", "periodic"]
     assert list(ds["marched_branch"].values) == [0, 0] and not ds["marched_seeded"].values.any()
 

@@ -118,7 +118,8 @@ def aircraft_problem(sysm, gap: float, *, dt: float | None = None, density: floa
     ξ = η (the modal displacements), the spring a :class:`~wingstore.analysis.branches.GapSpring` (k, a, δ); the
     outputs are the spring's deflection x_s = a·η over the gap (``tip`` = a, ``length`` = δ: the Dataset's
     ``w_tip_*_over_h`` are x_s/δ, renamed by :func:`branches_hb`). ``flutter_speeds`` [m/s], if given, are
-    scanned for the linear flutter speed with the spring engaged (``SpringSystem.flutter_speed``).
+    scanned for the linear flutter speed with the spring engaged: the first where the largest growth of the
+    continuous state space (``SpringSystem.growth``) turns positive, refined to zero growth by Brent's method.
     """
     from ..analysis.branches import BranchProblem, GapSpring
 
@@ -134,14 +135,7 @@ def aircraft_problem(sysm, gap: float, *, dt: float | None = None, density: floa
         raise ConfigError("spring: the spring does not deflect in any mode kept (its participation is zero)")
     uf = ff = None
     if flutter_speeds is not None:
-        from .timedomain import flutter_speed_ss, state_space
-
-        rho = density or sysm.rhoref
-        uf = flutter_speed_ss(sysm.M, sysm.K, sysm.C, sysm.rfa, rho, flutter_speeds)
-        if uf is not None:
-            e = np.linalg.eigvals(state_space(sysm.M, sysm.K, sysm.C, sysm.rfa, uf, rho).S)
-            e = e[e.imag > 0]
-            ff = float(e[np.argmax(e.real)].imag / (2 * np.pi))
+        uf, ff = _engaged_flutter(sysm, flutter_speeds, density)
     return BranchProblem(
         n_dof=n, state_size=n * (2 + L), displacement=np.arange(n, 2 * n), velocity=np.arange(n),
         system_at=lambda U: discrete_system(sysm, U, dt, density),
@@ -149,6 +143,23 @@ def aircraft_problem(sysm, gap: float, *, dt: float | None = None, density: floa
         dof_scale=np.full(n, 1.0 / scale), flutter_speed=uf, flutter_frequency_hz=ff,
         attrs=dict(gap_m=gap, dt_s=dt, density_kg_m3=float(density or sysm.rhoref),
                    spring_stiffness=float(sysm.stiffness), n_modes=n))
+
+
+def _engaged_flutter(sysm, speeds, density):
+    """(V_f [m/s], f_f [Hz]) of the spring-engaged continuous state space over ``speeds``, or (None, None)."""
+    from scipy.optimize import brentq
+
+    from .timedomain import state_space
+
+    v = np.asarray(speeds, float)
+    g = np.array([sysm.growth(float(x), 1.0, density) for x in v])
+    up = np.flatnonzero((g[:-1] <= 0) & (g[1:] > 0))
+    if up.size == 0:
+        return None, None
+    i = int(up[0])
+    uf = float(brentq(lambda x: sysm.growth(x, 1.0, density), v[i], v[i + 1], xtol=1e-6))
+    e = np.linalg.eigvals(state_space(sysm.M, sysm.K, sysm.C, sysm.rfa, uf, density or sysm.rhoref).S)
+    return uf, float(abs(e[np.argmax(e.real)].imag) / (2 * np.pi))
 
 
 #: the branch Dataset's wing names -> the aircraft's (the outputs are the spring's deflection over the gap)
@@ -167,7 +178,8 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     points with the spring engaged on a gap edge (where a static load holds one) and inside the gap (the
     spring-free system about η = 0), each continued over ``speed_range`` (V_min, V_max) [m/s] with ``harmonics``
     H, every point's Floquet multipliers by Hill's method (the onsets scanned every 1 m/s of the range, then
-    refined). ``continuation`` goes to ``continue_branch`` (``max_points``, ``ds_max``, …).
+    refined; the engaged flutter speed, ``flutter_speed_m_s``, scanned from V_min to 2 V_max). ``continuation`` goes
+    to ``continue_branch`` (``max_points``, ``ds_max``, …).
 
     ``seed_speeds`` [m/s]: also continue, both ways in speed, every periodic attractor of a march at these speeds
     from the spring deflected ``seed_x0`` gaps (``seed_duration`` s each; :func:`march_cases`, all at once) that
@@ -191,7 +203,7 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
         raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
     if not (isinstance(harmonics, (int, np.integer)) and 1 <= int(harmonics) <= 60):
         raise ConfigError(f"harmonics: an integer in [1, 60] (got {harmonics!r})")
-    problem = aircraft_problem(sysm, gap, dt=dt, density=density, flutter_speeds=np.linspace(lo, hi, 41))
+    problem = aircraft_problem(sysm, gap, dt=dt, density=density, flutter_speeds=np.linspace(lo, 2 * hi, 81))
     branches, onsets = trace_branches(problem, (lo, hi), int(harmonics), starts=tuple(starts), stability=stability,
                                       onset_range=(lo, hi), **continuation)
     orbits = None
