@@ -186,7 +186,7 @@ def test_basins_of_the_two_most_participating_modes(sysm):
     """The basin map at 320 m/s: inside the gap the spring-free aircraft flutters, so every start but the rest
     point itself goes to the one stable LCO (the describing function has one at this speed), and the origin
     stays at rest exactly (25 s: the slowest start, one gap in mode 1, settles by then; at 12 s it still grows)."""
-    ds = studies.basins(sysm, SPEED, GAP, [0.0, 1.0, 4.0], duration=25.0)
+    ds = sysm.basins(SPEED, GAP, [0.0, 1.0, 4.0], duration=25.0)  # SpringSystem's method: studies.basins
     att = ds["attractor"].values
     assert att[0, 0] == -2 and ds["kind"].values[0, 0] == "rest"
     assert (att.ravel()[1:] == 0).all() and ds.sizes["attractor_index"] == 1

@@ -224,6 +224,31 @@ class SpringSystem:
             last = here
         return rows
 
+    # the studies in the project's scheme (``wingstore.nastran.studies``; docs/nastran.md)
+    def branches_hb(self, gap: float, speed_range, harmonics: int = 9, **kw):
+        """Harmonic-balance LCO branches with Floquet stability (:func:`wingstore.nastran.studies.branches_hb`)."""
+        from .studies import branches_hb
+
+        return branches_hb(self, gap, speed_range, harmonics, **kw)
+
+    def sweep(self, speeds, gaps, x0_over_gap=(5.0,), duration: float = 20.0, **kw):
+        """A marched sweep over speeds × gaps × initial deflections (:func:`wingstore.nastran.studies.sweep`)."""
+        from .studies import sweep
+
+        return sweep(self, speeds, gaps, x0_over_gap, duration, **kw)
+
+    def basins(self, speed: float, gap: float, amplitudes, modes=None, duration: float = 20.0, **kw):
+        """The attractor of each start on a grid of two modes' amplitudes (``studies.basins``)."""
+        from .studies import basins
+
+        return basins(self, speed, gap, amplitudes, modes, duration, **kw)
+
+    def clearance(self, gap, limit: float, **kw):
+        """P(LCO above ``limit``) and the allowable freeplay (:func:`wingstore.nastran.studies.clearance`)."""
+        from .studies import clearance
+
+        return clearance(self, gap, limit, **kw)
+
     def simulate(self, speed: float, gap: float, eta0, duration: float, density: float | None = None, **kw):
         """Time march with the freeplay correction (:func:`wingstore.nastran.timedomain.march`)."""
         from .timedomain import march, state_space
