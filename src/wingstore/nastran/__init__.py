@@ -13,7 +13,10 @@ Small readers for exactly the cards and tables a flutter model needs (docs/nastr
 - :mod:`.export`, :mod:`.writer`, :mod:`.source` — the built-in plate as a modal file (NetCDF, or BDF + F06), and
   a modal file as a case's structure (``[structure] source``);
 - :mod:`.freeplay`, :mod:`.timedomain` — freeplay in a named spring, the rational approximation of Q(k), the
-  describing-function LCO and the time march.
+  describing-function LCO and the time march;
+- :mod:`.studies` (with :mod:`.aircraft_map`, :mod:`.aircraft_march`, :mod:`.aircraft_clearance`,
+  :mod:`.cli_studies`) — the aircraft's implicit-midpoint map, harmonic-balance branches with Floquet stability,
+  batched marches, sweeps, basins and clearance (``wingstore freeplay-study``).
 
 A malformed card, an unsupported card where the import needs it, or a missing INCLUDE is a
 :class:`NastranError` whose message is one line, ``file:line: CARD: reason``.
