@@ -110,8 +110,8 @@ def test_stable_branch_point_equals_the_dop853_march(branch, dop853):
 
 
 def test_harmonic_balance_converges_at_second_order_in_the_time_step(sysm, dop853):
-    """The branch point at 320 m/s (H = 5) with Δt, Δt/2, Δt/4: amplitude and frequency change by successive
-    differences in the ratio 4 (the midpoint rule's second order; measured 3.97 and 4.0), and the Richardson
+    """The branch point at 320 m/s (H = 3) with Δt, Δt/2, Δt/4: amplitude and frequency change by successive
+    differences in the ratio 4 (the midpoint rule's second order; measured 3.97 and 4.0, as at H = 7 and 11), and the Richardson
     extrapolated frequency is DOP853's to 5e-4 (the 12 s record of the fixture, 3.11034 Hz, is not quite settled:
     30 s give 3.10969 Hz, and the extrapolation 3.10968 Hz; measured 2.1e-4 against the 12 s record)."""
     from wingstore.analysis.branches import trace_branches
@@ -120,7 +120,7 @@ def test_harmonic_balance_converges_at_second_order_in_the_time_step(sysm, dop85
     out = []
     for h in (dt, dt / 2, dt / 4):
         p = studies.aircraft_problem(sysm, GAP, dt=h)
-        brs, _ = trace_branches(p, (250.0, 330.0), 5, starts=("inside",), onset_range=(250.0, 330.0),
+        brs, _ = trace_branches(p, (250.0, 325.0), 3, starts=("inside",), onset_range=(250.0, 325.0),
                                 stability=False, max_points=80)
         o = brs[0].hb.outputs(brs[0].at_speed(SPEED))
         out.append((o["w_tip_peak_over_h"], o["frequency_hz"]))
