@@ -544,6 +544,11 @@ def freeplay_lco(modal_file, spring_id, grids, stiffness, gap, speed, density, n
     _emit(out, as_json)
 
 
+from .nastran.cli_studies import register as _register_aircraft_studies  # noqa: E402
+
+_register_aircraft_studies(cli, FINITE, json_option, _emit)  # ``freeplay-study``: the aircraft's studies
+
+
 def _fail(message: str, code: int = 2) -> None:
     click.echo(f"error: {message}", err=True)
     sys.exit(code)

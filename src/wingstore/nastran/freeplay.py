@@ -224,6 +224,31 @@ class SpringSystem:
             last = here
         return rows
 
+    # the studies in the project's scheme (``wingstore.nastran.studies``; docs/nastran.md)
+    def branches_hb(self, gap: float, speed_range, harmonics: int = 9, **kw):
+        """Harmonic-balance LCO branches with Floquet stability (:func:`wingstore.nastran.studies.branches_hb`)."""
+        from .studies import branches_hb
+
+        return branches_hb(self, gap, speed_range, harmonics, **kw)
+
+    def sweep(self, speeds, gaps, x0_over_gap=(5.0,), duration: float = 20.0, **kw):
+        """A marched sweep over speeds × gaps × initial deflections (:func:`wingstore.nastran.studies.sweep`)."""
+        from .studies import sweep
+
+        return sweep(self, speeds, gaps, x0_over_gap, duration, **kw)
+
+    def basins(self, speed: float, gap: float, amplitudes, modes=None, duration: float = 20.0, **kw):
+        """The attractor of each start on a grid of two modes' amplitudes (``studies.basins``)."""
+        from .studies import basins
+
+        return basins(self, speed, gap, amplitudes, modes, duration, **kw)
+
+    def clearance(self, gap, limit: float, **kw):
+        """P(LCO above ``limit``) and the allowable freeplay (:func:`wingstore.nastran.studies.clearance`)."""
+        from .studies import clearance
+
+        return clearance(self, gap, limit, **kw)
+
     def simulate(self, speed: float, gap: float, eta0, duration: float, density: float | None = None, **kw):
         """Time march with the freeplay correction (:func:`wingstore.nastran.timedomain.march`)."""
         from .timedomain import march, state_space
@@ -234,7 +259,8 @@ class SpringSystem:
 
 
 def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: float | None = None, n_modes=None,
-                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None, load: str = "ring") -> SpringSystem:
+                  fictitious_mass: float = 0.0, lat=None, k_fit=None, lags=None, load: str = "ring",
+                  modes=None) -> SpringSystem:
     """The modal model of an imported aircraft with a named spring (CELAS ``spring`` or ``grids``; docs/nastran.md).
 
     Parameters
@@ -247,6 +273,9 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
         The spring's nominal stiffness (required where it is named by grids; a CELAS gives its own).
     n_modes : int, optional
         Keep the first n modes.
+    modes : sequence of int, optional
+        Keep these modes (0-based indices into the file's modes, instead of ``n_modes``): e.g. the elastic modes
+        of a free aircraft without its rigid-body ones (the body held in plunge and pitch).
     lat : RingLattice, optional
         The lattice on the file's panels (default built here).
     k_fit, lags
@@ -262,14 +291,22 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
     from .timedomain import DEFAULT_LAGS, rational_gaf
     from .vlm import gaf, ring_lattice
 
-    n = ac.n_modes if n_modes is None else int(n_modes)
-    if not 1 <= n <= ac.n_modes:
-        raise ConfigError(f"n_modes: must lie in [1, {ac.n_modes}] (got {n_modes})")
+    if modes is not None:
+        if n_modes is not None:
+            raise ConfigError("modes: give either modes or n_modes, not both")
+        sel = np.asarray(modes, dtype=int).ravel()
+        if sel.size == 0 or len(set(sel.tolist())) != sel.size or sel.min() < 0 or sel.max() >= ac.n_modes:
+            raise ConfigError(f"modes: distinct indices in [0, {ac.n_modes - 1}] (got {list(sel)})")
+        n = sel.size
+    else:
+        n = ac.n_modes if n_modes is None else int(n_modes)
+        if not 1 <= n <= ac.n_modes:
+            raise ConfigError(f"n_modes: must lie in [1, {ac.n_modes}] (got {n_modes})")
+        sel = np.arange(n)
     a, k_celas = spring_participation(ac, spring, grids=grids)
     k = k_celas if k_celas is not None else stiffness
     if k is None or not k > 0:
         raise ConfigError("stiffness: give the spring's nominal stiffness (positive) where it is named by grids")
-    sel = slice(0, n)
     a = a[sel]
     om = 2 * np.pi * np.asarray(ac.frequency_hz, float)[sel]
     M = np.eye(n) - fictitious_mass * np.outer(a, a)
@@ -282,19 +319,20 @@ def spring_system(ac: ImportedAircraft, spring=None, *, grids=None, stiffness: f
 
     with one_blas_thread():
         table = {float(x): gaf(ac, lat, float(x), load=load) for x in k_fit}
-    rfa = rational_gaf(lambda kk: (table[float(kk)][sel, sel] * s[:, None]) * s[None, :], k_fit, lat.refc,
+    rfa = rational_gaf(lambda kk: (table[float(kk)][np.ix_(sel, sel)] * s[:, None]) * s[None, :], k_fit, lat.refc,
                        DEFAULT_LAGS if lags is None else lags)
     return SpringSystem(M=M, K=K, C=C, a=a, stiffness=float(k), rfa=rfa, rhoref=float(ac.rhoref))
 
 
 def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiffness=None, gap: float, speed: float,
                          density: float | None = None, n_modes=None, fictitious_mass: float = 0.0,
-                         duration: float = 0.0, x0: float = 5.0, branches=None) -> dict:
+                         duration: float = 0.0, x0: float = 5.0, branches=None, modes=None) -> dict:
     """What ``wingstore freeplay-lco`` reports (docs/nastran.md): the flutter speeds with the spring engaged and
     free (scanned from 0.2 to 2 times ``speed``), every describing-function LCO at ``speed``, for
     ``duration`` > 0 [s] the amplitude of a march from the spring deflected ``x0`` gaps along its participation
     (the minimum-norm modal displacement that gives it) and, for ``branches = (lo, hi, n)``, the LCO branches
-    (:meth:`SpringSystem.branches`) at n speeds from lo to hi [m/s]."""
+    (:meth:`SpringSystem.branches`) at n speeds from lo to hi [m/s]. ``modes``: the modes kept (0-based indices,
+    instead of ``n_modes``; :func:`spring_system`)."""
     import time
 
     if not gap > 0:
@@ -311,7 +349,7 @@ def freeplay_lco_summary(ac: ImportedAircraft, *, spring=None, grids=None, stiff
             raise ConfigError(f"branches: expected 0 < LO < HI and N >= 2 (got {lo:g} {hi:g} {n_speeds})")
     t0 = time.perf_counter()
     sysm = spring_system(ac, spring, grids=grids, stiffness=stiffness, n_modes=n_modes,
-                         fictitious_mass=fictitious_mass)
+                         fictitious_mass=fictitious_mass, modes=modes)
     speeds = np.linspace(0.2 * speed, 2.0 * speed, 46)
     out = {"modes": int(sysm.M.shape[0]), "spring_stiffness": sysm.stiffness, "gap": gap, "speed_m_s": speed,
            "density_kg_m3": density or sysm.rhoref, "rfa_fit_error": sysm.rfa.fit_error,
