@@ -1,6 +1,6 @@
 """The command line of the freeplay studies on an imported aircraft: ``wingstore freeplay-study`` (docs/nastran.md).
 
-Thin, as ``wingstore.cli``: options -> :func:`wingstore.nastran.studies.study_summary` -> print (and its NetCDF
+Thin, as ``wingstore.cli``: options -> :func:`wingstore.nastran.summary.study_summary` -> print (and its NetCDF
 file). :func:`register` adds the command to the ``wingstore`` group with the group's own number type, ``--json``
 option and printer (kept here so that ``wingstore.cli`` stays one page of commands).
 """
@@ -8,6 +8,8 @@ option and printer (kept here so that ``wingstore.cli`` stays one page of comman
 from __future__ import annotations
 
 import click
+
+from .summary import STUDIES
 
 __all__ = ["register"]
 
@@ -18,7 +20,7 @@ def register(cli, finite, json_option, emit):
 
     @cli.command("freeplay-study")
     @click.argument("modal_file", type=click.Path(dir_okay=False))
-    @click.argument("study", type=click.Choice(["harmonic-balance", "sweep", "basins", "clearance"]))
+    @click.argument("study", type=click.Choice(STUDIES))
     @click.option("--spring", "spring_id", type=int, default=None, help="The CELAS id of the spring with freeplay.")
     @click.option("--grids", type=(int, int, int, int), default=None,
                   help="The spring as G1 C1 G2 C2 (components 1-6; G2 = 0: ground) instead of a CELAS.")
@@ -57,7 +59,7 @@ def register(cli, finite, json_option, emit):
         (docs/nastran.md)."""
         from ..config import ConfigError
         from .modal import read_modal
-        from .studies import study_summary
+        from .summary import study_summary
 
         modes = None
         if mode_list is not None:

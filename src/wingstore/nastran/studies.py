@@ -23,9 +23,9 @@ piecewise-linear spring solved exactly, vectorised over the cases), behind :func
 and :func:`clearance`.
 
 The pieces: :mod:`.aircraft_map` (the map, Δt and the branch problem), :mod:`.aircraft_march` (the batched march,
-its metrics, sweeps and basins), :mod:`.aircraft_clearance` (clearance); this module the branches and what
-``wingstore freeplay-study`` runs (:func:`study_summary`), and every name of the three, so that
-``wingstore.nastran.studies`` is the one place to import them from.
+its metrics, sweeps and basins), :mod:`.aircraft_clearance` (clearance); this module the branches and every name
+of the three, so that ``wingstore.nastran.studies`` is the one place to import them from
+(:func:`wingstore.nastran.summary.study_summary` is what ``wingstore freeplay-study`` runs).
 """
 
 from __future__ import annotations
@@ -36,12 +36,12 @@ import numpy as np
 
 from ..config import ConfigError
 from .aircraft_clearance import clearance
-from .aircraft_map import STEPS_PER_PERIOD, _check_positive, aircraft_problem, discrete_system, time_step
+from .aircraft_map import STEPS_PER_PERIOD, aircraft_problem, discrete_system, time_step
 from .aircraft_march import (MAX_SPRING_OVER_GAP, AircraftMarch, _initial, basins, lco_record_metrics, march_cases,
                              sweep)
 
 __all__ = ["time_step", "discrete_system", "aircraft_problem", "branches_hb", "AircraftMarch", "march_cases",
-           "lco_record_metrics", "sweep", "basins", "clearance", "study_summary", "STUDIES", "STEPS_PER_PERIOD",
+           "lco_record_metrics", "sweep", "basins", "clearance", "STEPS_PER_PERIOD",
            "MAX_SPRING_OVER_GAP"]
 
 
@@ -136,122 +136,3 @@ def _marched_runs(sysm, problem, speeds, x0_over_gap, duration, density):
     return [MarchedRun(speed=float(S[c]), ic=f"x0={X[c]:g}", dt=dt, tip_over_h=run.spring[c] / gap, beta_deg=None,
                        final_state=run.final[c] if run.status[c] == "ok" else None, status=str(run.status[c]))
             for c in range(S.size)]
-
-
-#: the studies ``wingstore freeplay-study`` runs on an aircraft
-STUDIES = ("harmonic-balance", "sweep", "basins", "clearance")
-
-
-def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, gap: float, speed: float | None = None,
-                  density: float | None = None, n_modes=None, modes=None, fictitious_mass: float = 0.0,
-                  speed_range=None, n_speeds: int = 9, harmonics: int = 9, duration: float = 20.0,
-                  x0: float = 5.0, amplitude_max: float = 5.0, n_grid: int = 5, limit: float | None = None,
-                  gap_range=None, samples: int = 32, seed: int = 0, p_star: float = 0.05, out=None) -> dict:
-    """What ``wingstore freeplay-study aircraft.nc STUDY ...`` runs and prints (docs/nastran.md): ``study`` one of
-    :data:`STUDIES` on the aircraft's spring system (``spring_system``), its Dataset written atomically to
-    ``out`` (NetCDF) if given. Every input is checked before any work.
-
-    ``harmonic-balance``: :func:`branches_hb` over ``speed_range`` with ``harmonics``; ``sweep``: :func:`sweep`
-    at ``n_speeds`` speeds over ``speed_range``, the gap ``gap``, from ``x0`` gaps; ``basins``: :func:`basins` at
-    ``speed`` on an ``n_grid`` × ``n_grid`` grid of amplitudes 0…``amplitude_max``; ``clearance``:
-    :func:`clearance` at ``speed`` with the gap uniform over ``gap_range`` (default ``gap``), ``samples`` Latin
-    hypercube samples, the LCO amplitude ``limit`` [m or rad] and ``p_star``.
-    """
-    import time
-
-    from .freeplay import spring_system
-
-    t0 = time.perf_counter()
-    if study not in STUDIES:
-        raise ConfigError(f"study: unknown study {study!r} (known: {', '.join(STUDIES)})")
-    gap = _check_positive("gap", gap)
-    if study in ("basins", "clearance"):
-        if speed is None:
-            raise ConfigError(f"speed: {study} needs the airspeed [m/s]")
-        speed = _check_positive("speed", speed)
-    if density is not None:
-        _check_positive("density", density)
-    duration = _check_positive("duration", duration)
-    if study in ("harmonic-balance", "sweep"):
-        if speed_range is None:
-            raise ConfigError(f"speed_range: {study} needs LO HI [m/s]")
-        lo, hi = (float(v) for v in speed_range)
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-            raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
-    if study == "harmonic-balance" and not (isinstance(harmonics, (int, np.integer)) and 1 <= harmonics <= 60):
-        raise ConfigError(f"harmonics: an integer in [1, 60] (got {harmonics!r})")
-    if study == "sweep" and not (isinstance(n_speeds, (int, np.integer)) and n_speeds >= 1):
-        raise ConfigError(f"n_speeds: a positive integer (got {n_speeds!r})")
-    if study == "basins":
-        _check_positive("amplitude_max", amplitude_max)
-        if not (isinstance(n_grid, (int, np.integer)) and 2 <= n_grid <= 200):
-            raise ConfigError(f"n_grid: an integer in [2, 200] (got {n_grid!r})")
-    gap_d = None
-    if study == "clearance":
-        if limit is None:
-            raise ConfigError("limit: clearance needs the LCO amplitude limit [m or rad]")
-        _check_positive("limit", limit)
-        from ..clearance.spec import Distribution
-
-        g_lo, g_hi = (gap, gap) if gap_range is None else (float(v) for v in gap_range)
-        if not (math.isfinite(g_lo) and math.isfinite(g_hi) and 0 < g_lo <= g_hi):
-            raise ConfigError(f"gap_range: need 0 < lo <= hi (got {g_lo:g}, {g_hi:g})")
-        gap_d = Distribution(name="uniform", params=(("low", g_lo), ("high", g_hi)))
-    if out is not None:
-        from ..io.files import check_writable
-
-        check_writable(out, what="out")
-    sysm = spring_system(ac, spring, grids=grids, stiffness=stiffness, n_modes=n_modes, modes=modes,
-                         fictitious_mass=fictitious_mass)
-    summary = {"study": study, "modes": int(sysm.M.shape[0]), "spring_stiffness": sysm.stiffness, "gap": gap,
-               "density_kg_m3": density or sysm.rhoref, "dt_s": time_step(sysm),
-               "note": "implicit-midpoint map of Roger's approximation of the lattice forces on the file's panels "
-                       "(no Mach number), the spring's freeplay law through its modal participation"}
-    if study == "harmonic-balance":
-        ds = branches_hb(sysm, gap, (lo, hi), int(harmonics), density=density)
-        brs = []
-        for i in range(ds.sizes.get("branch", 0)):
-            n = int(ds["n_points"][i])
-            brs.append({"start": str(ds["branch_start"].values[i]), "stop_reason": str(ds["stop_reason"].values[i]),
-                        "speed_m_s": ds["speed_m_s"].values[i, :n].tolist(),
-                        "spring_peak_over_gap": ds["spring_peak_over_gap"].values[i, :n].tolist(),
-                        "frequency_hz": ds["frequency_hz"].values[i, :n].tolist(),
-                        "stable": [bool(s) if u >= 0 else None for s, u in
-                                   zip(ds["stable"].values[i, :n], ds["n_unstable"].values[i, :n])]})
-        summary.update(harmonics=int(harmonics), branches=brs,
-                       onset_inside_speed_m_s=float(ds["onset_inside_speed_m_s"]),
-                       onset_engaged_speed_m_s=float(ds["onset_speed_m_s"]),
-                       flutter_speed_m_s=float(ds["flutter_speed_m_s"]))
-    elif study == "sweep":
-        ds = sweep(sysm, np.linspace(lo, hi, int(n_speeds)), [gap], (float(x0),), duration, density=density)
-        summary.update(speed_m_s=ds["speed"].values.tolist(), status=ds["status"].values[:, 0, 0].tolist(),
-                       amplitude_over_gap=ds["amplitude_over_gap"].values[:, 0, 0].tolist(),
-                       frequency_hz=ds["frequency_hz"].values[:, 0, 0].tolist())
-    elif study == "basins":
-        ds = basins(sysm, speed, gap, np.linspace(0.0, float(amplitude_max), int(n_grid)), duration=duration,
-                    density=density)
-        summary.update(speed_m_s=speed, modes_set=list(ds.attrs["modes"]), attractor=ds["attractor"].values.tolist(),
-                       attractor_amplitude_over_gap=ds["attractor_amplitude_over_gap"].values.tolist(),
-                       attractor_frequency_hz=ds["attractor_frequency_hz"].values.tolist())
-    else:
-        ds = clearance(sysm, gap_d, float(limit), speeds=[speed], samples=int(samples), seed=int(seed),
-                       p_star=float(p_star), x0_over_gap=float(x0), duration=duration, density=density)
-        summary.update(speed_m_s=speed, limit=float(limit), p_star=float(p_star), samples=int(samples),
-                       probability=float(ds["probability"][0]),
-                       probability_ci=[float(ds["probability_ci_low"][0]), float(ds["probability_ci_high"][0])],
-                       allowable_gap_m=float(ds["allowable_gap_value_m"][0]),
-                       allowable_gap_ci_m=[float(ds["allowable_gap_ci_low_m"][0]),
-                                           float(ds["allowable_gap_ci_high_m"][0])])
-    from .. import __version__
-
-    ds.attrs.update(wingstore_version=__version__, study=study, source_deck=str(ac.attrs.get("source_deck", "")),
-                    source_modes=str(ac.attrs.get("source_modes", "")),
-                    spring=f"CELAS {spring}" if spring is not None else f"grids {list(grids)}",
-                    modes_kept=str(list(modes) if modes is not None else (n_modes or "all")),
-                    reference="docs/nastran.md, freeplay studies on an imported aircraft")
-    if out is not None:
-        from ..io.results import write_dataset
-
-        summary["out"] = str(write_dataset(ds, out))
-    summary["seconds"] = time.perf_counter() - t0
-    return summary
