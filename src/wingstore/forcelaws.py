@@ -39,9 +39,10 @@ coefficients 4 Σ_m c_m S_m join the quartic's in the same GEMM (the rows [η | 
 c_m = Σ_p S_m[p] ρ_p, against [K4; 4 Suᵀ Su D], D halving the diagonal pairs), so one scatter serves both.
 
 One compiled specialisation per plate theory: the parts a theory lacks are ``None`` in its
-:class:`PlateLaw` (``Kq`` without any plate nonlinearity, ``K6`` and ``inertia`` for the von Kármán
-plate), and numba prunes the code that reads them, so a run compiles (or loads from its cache) only the law
-of the theory it uses.
+:class:`PlateLaw` (``K6`` and ``inertia`` for the von Kármán plate), and numba prunes the code that reads them,
+so a run compiles (or loads from its cache) only the law of the theory it uses.  The law without any plate
+nonlinearity (:func:`plate_law` ``(N)``) has the von Kármán law's types (a zero ``Kq``): a march without the
+plate force skips the plate code at run time and shares that specialisation.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ class PlateLaw(NamedTuple):
     N: int
     has_sextic: bool
     has_inertia: bool
-    Kq: np.ndarray | None  #: (npair or 2 npair, npair) [K4; 4 Suᵀ Su D] (the pair coefficients' GEMM), or None
+    Kq: np.ndarray  #: (npair or 2 npair, npair) [K4; 4 Suᵀ Su D] (the pair coefficients' GEMM; zero without either)
     K6: np.ndarray | None  #: (ntri, ntri) P6ᵀ diag(μ) P6, or None without a sextic
     inertia: np.ndarray | None  #: Su again where the plate has the inertia, else None (selects the code)
 
@@ -93,12 +94,13 @@ def plate_law(N: int, Pw=None, lam=None, P6=None, mu=None, tri=None, S=None) -> 
     rS = S.shape[0]
     Su = S[:, iu, ju]
     has_sextic, has_inertia = P6.shape[0] > 0, rS > 0
-    Kq = None
-    if Pw.shape[0] > 0 or has_inertia:
-        Kq = (Pw.T * lam) @ Pw
-        if has_inertia:
-            Kq = np.vstack([Kq, 4.0 * (Su.T @ Su) * np.where(iu == ju, 0.5, 1.0)])
-        Kq = np.ascontiguousarray(Kq)
+    # without any plate nonlinearity Kq is zero, not None: the law then has the von Kármán law's types and a march
+    # without the plate force (``has_plate`` false: the plate code skipped at run time) shares that
+    # specialisation of the kernel instead of compiling one of its own
+    Kq = (Pw.T * lam) @ Pw
+    if has_inertia:
+        Kq = np.vstack([Kq, 4.0 * (Su.T @ Su) * np.where(iu == ju, 0.5, 1.0)])
+    Kq = np.ascontiguousarray(Kq)
     K6 = np.ascontiguousarray((P6.T * mu) @ P6) if has_sextic else None
     return PlateLaw(PwT=np.ascontiguousarray(Pw.T), Pw=np.ascontiguousarray(Pw), lam=np.ascontiguousarray(lam),
                     iu=iu.astype(np.int64), ju=ju.astype(np.int64), P6T=np.ascontiguousarray(P6.T),
