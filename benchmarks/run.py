@@ -20,8 +20,10 @@ actually did, so extra iterations at large amplitude are counted, not held again
   batch 1000 at small amplitude and the 200 large-amplitude cases of the large-deflection comparison (von Kármán
   and large-deflection plates), with the force evaluations per case-step;
 - ``cold_start_seconds``: a fresh numba cache (warm model cache), a 1-case simulate in a new process, start to end,
-  and ``cold_start_split``: that process's imports, its first ``simulate`` and the seconds of each outermost numba
-  compilation; ``cold_start_fresh_model_seconds``: the same with an empty model cache too (the model built);
+  and ``cold_start_split``: that process's imports, its first ``simulate`` (wall and CPU seconds), the seconds of
+  each outermost numba compilation (``compile_seconds``) and of each compiled function's own compilation, less the
+  compilations it started on its way (``compile_seconds_own``, largest first; ``compiled_functions`` of them);
+  ``cold_start_fresh_model_seconds``: the same with an empty model cache too (the model built);
 - ``large_deflection_cost_over_von_karman``: cost per case-step of the large-deflection plate over the converged
   von Kármán plate's, the same 200 cases at large amplitude (tip 20 h at the start, 0.68, 30 m/s);
 - ``branch_100_points_h15_seconds`` (continuation only) and ``..._with_stability_seconds`` (Floquet multipliers at
@@ -155,21 +157,31 @@ from numba.core import event
 from wingstore.config import Case
 from wingstore.analysis.simulate import simulate
 t1 = time.perf_counter()
+c1 = time.process_time()
 with event.install_recorder("numba:compile") as rec:
     simulate([Case(store_span=0.29, speed=15.0)], duration=0.1)
 t2 = time.perf_counter()
+c2 = time.process_time()
 depth, top, start = 0, {}, 0.0
+own, stack = {}, []  # each compiled function's own seconds: its compilation less those it started on its way
 for ts, ev in rec.buffer:  # the outermost compilations (each includes what it compiles on its way)
     if ev.is_start:
         depth += 1
+        stack.append([ts, 0.0])
         if depth == 1:
             start = ts
     else:
         depth -= 1
+        name = ev.data["dispatcher"].py_func.__qualname__
+        began, inner = stack.pop()
+        own[name] = own.get(name, 0.0) + ts - began - inner
+        if stack:
+            stack[-1][1] += ts - began
         if depth == 0:
-            name = ev.data["dispatcher"].py_func.__qualname__
             top[name] = top.get(name, 0.0) + ts - start
-print(json.dumps({"import_seconds": t1 - t0, "first_simulate_seconds": t2 - t1, "compile_seconds": top}))
+own = dict(sorted(own.items(), key=lambda kv: -kv[1]))
+print(json.dumps({"import_seconds": t1 - t0, "first_simulate_seconds": t2 - t1, "first_simulate_cpu_seconds": c2 - c1,
+                  "compile_seconds": top, "compile_seconds_own": own, "compiled_functions": len(own)}))
 """
 
 
@@ -379,8 +391,11 @@ def main() -> None:
                           f"{b['seconds_reference']:.0f} s on the reference machine (budget {b['budget_s']:.0f} s): "
                           f"{'met' if b['met'] else 'NOT met'}")
         elif k == "cold_start_split":
-            print(f"{k:45s} imports {v['import_seconds']:.3g} s, first simulate {v['first_simulate_seconds']:.3g} s, "
-                  "compiling " + ", ".join(f"{a} {b:.3g} s" for a, b in v["compile_seconds"].items()))
+            print(f"{k:45s} imports {v['import_seconds']:.3g} s, first simulate {v['first_simulate_seconds']:.3g} s "
+                  f"({v['first_simulate_cpu_seconds']:.3g} CPU-s), compiling "
+                  + ", ".join(f"{a} {b:.3g} s" for a, b in v["compile_seconds"].items()))
+            print(f"{'  compile seconds per function (own)':45s} {v['compiled_functions']} functions: "
+                  + ", ".join(f"{a} {b:.2g}" for a, b in list(v["compile_seconds_own"].items())[:12]))
         elif isinstance(v, list):
             print(f"{k:45s} " + ", ".join(f"{x:.4g}" for x in v))
         else:

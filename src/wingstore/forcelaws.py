@@ -130,7 +130,7 @@ def jacobian_work(law) -> tuple:
             np.empty(rS * N), np.empty(rS * N), np.empty(rS * N), np.empty(rS))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def freeplay_force(x, gap, k, literal):
     """Spring force f_s(x_s) [N] for relative deflection ``x`` [m], gap δ [m], stiffness k [N/m]."""
     if literal:
@@ -138,13 +138,13 @@ def freeplay_force(x, gap, k, literal):
     return k * (x - min(max(x, -gap), gap))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def freeplay_slope(x, gap, k):
     """df_s/dx_s (the kink taken one-sided: 0 at |x| = δ)."""
     return k if abs(x) > gap else 0.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
     """out[:, :N] −= the force of the pair coefficients t = [η | ρ] Kq (the quartic and the inertia).
 
@@ -188,7 +188,7 @@ def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
             o[i] -= acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _sextic_force(xi, K6, tri, zeta, t6, out):
     """out[:, :N] −= ∂V6/∂q with the coefficients t6 = ζ K6 of the triples."""
     if K6 is None:
@@ -208,7 +208,7 @@ def _sextic_force(xi, K6, tri, zeta, t6, out):
             out[j, c] -= w * xi[j, a] * xi[j, b]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def add_plate_force(xi, xd, xa, law, out, work):
     """out[:, :N] += the plate's nonlinear generalised force −∂V/∂q + f_I for the rows q = xi[:, :N] with
     velocities ``xd`` and accelerations ``xa`` (used by the inertia part only); ``work`` from :func:`force_work`."""
@@ -217,7 +217,7 @@ def add_plate_force(xi, xd, xa, law, out, work):
     _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _forms_transposed(P, s, t):
     """t = Pᵀ s (the coefficients ∂V/∂(monomial) of weighted squares of the forms P)."""
     for p in range(P.shape[1]):
@@ -227,7 +227,7 @@ def _forms_transposed(P, s, t):
         t[p] = acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _subtract_weighted_gram(w, B, N, Jq):
     """Jq[:N, :N] -= Bᵀ diag(w) B (the Gauss–Newton part of the Hessian of ½ Σ w_m s_m²)."""
     for i in range(N):
@@ -238,7 +238,7 @@ def _subtract_weighted_gram(w, B, N, Jq):
             Jq[i, l] -= acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
     """Add the plate force's derivatives at one row to Jq = ∂f/∂q, Jv = ∂f/∂q̇, Ja = ∂f/∂q̈ ((n_dof, n_dof), the
     q block); ``work`` from :func:`jacobian_work`."""
@@ -336,7 +336,7 @@ def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
                 Jq[i, l] -= 4.0 * (sw_ + ua)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def plate_energy_rows(xi, xd, law, V, T):
     """V[j] = the plate's nonlinear potential ½ Σ λ s² + ½ Σ μ t² and T[j] = the kinetic energy of its slaved
     in-plane motion 2 Σ_m (q̇ᵀ S_m q)² [J], for the rows q = xi[:, :N] with velocities q̇ = xd[:, :N]."""
@@ -369,7 +369,7 @@ def plate_energy_rows(xi, xd, law, V, T):
         T[j] = acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_spring, out, work):
     """out = f_NL = plate force (−∂V/∂q + f_I) − Σ_s a_s f_s(a_sᵀξ) for the rows of ``xi`` (k, n_dof), velocities
     ``xd`` and accelerations ``xa`` (same shape; read only with the inertia part).
@@ -396,7 +396,7 @@ def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_
                     out[j, i] -= f * a[j, st, i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def nonlinear_jacobian_row(xi, xd, xa, a, gap, law, k_s, has_plate, has_spring, Jq, Jv, Ja, work):
     """∂f_NL/∂ξ, ∂f_NL/∂ξ̇ and ∂f_NL/∂ξ̈ ((n_dof, n_dof) each, overwritten) at one row (``a`` (S, n_dof), ``gap``
     (S,), ``k_s`` (S,): each store's spring); ``work`` from :func:`jacobian_work`."""

@@ -99,7 +99,7 @@ def _cycles(typingctx):
     return types.int64(), codegen
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _tick(cycles, stage, since):
     """Add the cycles from ``since`` to now to ``stage``; returns now."""
     now = _cycles()
@@ -166,7 +166,7 @@ class State(NamedTuple):
     cycles: np.ndarray  #: (4,) int64 processor cycles per stage (:data:`STAGES`) when ``Problem.profile`` is set
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _lu_factor(M, piv):
     """LU factorisation in place with partial pivoting (row swaps in ``piv``) of a small dense M.
 
@@ -194,7 +194,7 @@ def _lu_factor(M, piv):
                     M[i, j] -= m * M[k, j]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _lu_solve(M, piv, r, out):
     """out = M⁻¹ r from :func:`_lu_factor`'s M and piv (r is overwritten)."""
     n = r.size
@@ -211,7 +211,7 @@ def _lu_solve(M, piv, r, out):
         out[i] = acc / (M[i, i] if M[i, i] != 0.0 else 1e-300)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _trial(j, lane, sv, G, dh, di, bd, bv, ba, idt, nd, q, qv, qa, inertia):
     """Row j of the step's state under a trial force f: the midpoint displacements ``q`` and, where the plate has
     the inertia (``inertia`` not None, else that code is not compiled), the velocities ``qv`` and accelerations
@@ -239,10 +239,11 @@ def work_arrays(p: Problem) -> tuple:
     return force_work(p.law, p.unit_cases.shape[1]), force_work(p.law, p.GamT.shape[1])
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
-def advance(p, s, units, max_steps, work, jwork):
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+def advance(p, s, units, max_steps, work, jwork, cycles=None):
     """Advance each unit of ``units`` by up to ``max_steps`` steps (or until all its lanes end); ``work``, ``jwork``
-    from :func:`work_arrays` (one pair per thread).
+    from :func:`work_arrays` (one pair per thread); ``cycles`` (``State.cycles``, or None) accumulates the processor
+    cycles of each stage (:data:`STAGES`) — an argument, so that without it (``None``) numba compiles no timer code.
 
     One function on purpose: every separately compiled function that calls the step costs seconds of
     compile time on a fresh install.
@@ -270,7 +271,9 @@ def advance(p, s, units, max_steps, work, jwork):
     bv = np.empty((L, nd))
     ba = np.empty((L, nd))
     inertia = p.law.inertia
-    stage = np.arange(4)  # the stages' indices (variables, not literals: one compiled _tick)
+    stage = np.empty(4, dtype=np.int64)  # the stages' indices (variables, not literals: one compiled _tick)
+    for i in range(4):  # (a loop, not np.arange: one compiled function less)
+        stage[i] = i
     zero = stage[0]
     # Newton's work arrays (the rows of the difference quotients)
     qJ = np.empty((nd, nd))
@@ -279,7 +282,10 @@ def advance(p, s, units, max_steps, work, jwork):
     agJ = np.empty((nd, S, nd))
     ggJ = np.empty((nd, S))
     fJ = np.empty((nd, nd))
-    S2 = np.zeros((L, 2 * nd))
+    S2 = np.empty((L, 2 * nd))
+    for lane in range(L):  # zeros (a loop, not np.zeros: one compiled function less)
+        for i in range(2 * nd):
+            S2[lane, i] = 0.0
     res = np.empty(nd)
     delta = np.empty(nd)
     fo = np.empty(nd)
@@ -299,12 +305,12 @@ def advance(p, s, units, max_steps, work, jwork):
             if not running:
                 break
             st += 1
-            tc = _cycles() if p.profile else 0
+            tc = _cycles() if cycles is not None else 0
             for b in range(p.n_blocks[u]):
                 lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
                 np.dot(x[lo:hi], p.PhiT[p.block_group[u, b]], xlin[lo:hi])
-            if p.profile:
-                tc = _tick(s.cycles, stage[0], tc)
+            if cycles is not None:
+                tc = _tick(cycles, stage[0], tc)
             # predictor f = 2 f^{n-1/2} - f^{n-3/2}; the parts of the step's state that do not depend on f
             k = 0
             for lane in range(L):
@@ -354,12 +360,12 @@ def advance(p, s, units, max_steps, work, jwork):
                         for i in range(nd):
                             ag[j, r, i] = p.A[c, r, i]
                         gg[j, r] = p.gaps[c, r]
-                if p.profile:
-                    tc = _tick(s.cycles, stage[1], tc)
+                if cycles is not None:
+                    tc = _tick(cycles, stage[1], tc)
                 nonlinear_force_rows(q[:k], qv[:k], qa[:k], ag[:k], gg[:k], p.law, p.k_s, p.literal, p.has_plate,
                                      p.has_spring, fk[:k], (mono[:k], tq[:k], z6[:k], t6[:k]))
-                if p.profile:
-                    tc = _tick(s.cycles, stage[2], tc)
+                if cycles is not None:
+                    tc = _tick(cycles, stage[2], tc)
                 kk = 0
                 for j in range(k):
                     lane = act[j]
@@ -404,12 +410,12 @@ def advance(p, s, units, max_steps, work, jwork):
                                 for l in range(nd):
                                     agJ[i, r, l] = p.A[c, r, l]
                                 ggJ[i, r] = p.gaps[c, r]
-                        if p.profile:
-                            tc = _tick(s.cycles, stage[1], tc)
+                        if cycles is not None:
+                            tc = _tick(cycles, stage[1], tc)
                         nonlinear_force_rows(qJ, qvJ, qaJ, agJ, ggJ, p.law, p.k_s, p.literal, p.has_plate,
                                              p.has_spring, fJ, jwork)
-                        if p.profile:
-                            tc = _tick(s.cycles, stage[2], tc)
+                        if cycles is not None:
+                            tc = _tick(cycles, stage[2], tc)
                         s.work[c, 1] += 1
                         Ml = LU[lane]
                         for i in range(nd):
@@ -425,16 +431,16 @@ def advance(p, s, units, max_steps, work, jwork):
                     kk += 1
                 k = kk
                 it += 1
-                if p.profile:
-                    tc = _tick(s.cycles, stage[1], tc)
+                if cycles is not None:
+                    tc = _tick(cycles, stage[1], tc)
                 if not newton and it > p.corrections:
                     newton = True  # the Newton iterations count from 0
                     it = 0
             for b in range(p.n_blocks[u]):
                 lo, hi = p.block_start[u, b], p.block_start[u, b + 1]
                 np.dot(f[lo:hi], p.GamT[p.block_group[u, b]], gf[lo:hi])
-            if p.profile:
-                tc = _tick(s.cycles, stage[0], tc)
+            if cycles is not None:
+                tc = _tick(cycles, stage[0], tc)
             for lane in range(L):
                 if not alive[lane]:
                     continue
@@ -501,8 +507,8 @@ def advance(p, s, units, max_steps, work, jwork):
                     alive[lane] = False
                     for i in range(n):
                         s.X_end[c, i] = x[lane, i]
-            if p.profile:
-                tc = _tick(s.cycles, stage[3], tc)
+            if cycles is not None:
+                tc = _tick(cycles, stage[3], tc)
         s.step[u] = st
 
 
@@ -564,6 +570,7 @@ def march(p: Problem, s: State, *, progress=None, stop=None, target_seconds: flo
     limit = None if max_steps is None else s.step + max_steps
     threads = _threads()
     works = [work_arrays(p) for _ in range(threads)]
+    cycles = s.cycles if p.profile else None  # the stage timers compiled only when profiling
     chunk = 16
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
     try:
@@ -580,9 +587,9 @@ def march(p: Problem, s: State, *, progress=None, stop=None, target_seconds: flo
                 parts = _split(units, (unit_steps - s.step).clip(0) * live.sum(axis=1), threads)
                 if pool is None or len(parts) == 1:
                     for part in parts:
-                        advance(p, s, part, n, *works[0])
+                        advance(p, s, part, n, *works[0], cycles)
                 else:
-                    futures = [pool.submit(advance, p, s, part, n, *works[t]) for t, part in enumerate(parts)]
+                    futures = [pool.submit(advance, p, s, part, n, *works[t], cycles) for t, part in enumerate(parts)]
                     try:
                         for fut in futures:
                             fut.result()
