@@ -33,8 +33,10 @@ numbers of steps (Δt = Δx/U).
 Specialisation.  The kernel is compiled once per plate theory, on first use: the parts of the plate law a
 theory lacks are ``None`` in its :class:`~wingstore.forcelaws.PlateLaw`, a different type to numba, which prunes
 the code that would read them (the von Kármán kernel holds no sextic and no inertia, and nothing of the
-large-deflection kernel is compiled or loaded by a von Kármán run).  With ``Problem.profile`` the kernel adds the
-processor cycles of its stages (:data:`STAGES`) to ``State.cycles`` (``benchmarks/run.py`` prints the split).
+large-deflection kernel is compiled or loaded by a von Kármán run); a march without the plate force has the
+von Kármán law's types (``wingstore.forcelaws.plate_law``) and shares that kernel.  With ``Problem.profile`` the
+kernel adds the processor cycles of its stages (:data:`STAGES`) to ``State.cycles`` (``benchmarks/run.py`` prints
+the split); the timers are compiled only then (:func:`advance`'s ``cycles`` argument, None otherwise).
 
 Time slices.  :func:`march` advances every unit by a slice of steps per call of the
 compiled kernel (``nogil``), the units of a slice spread over threads, the slice
@@ -242,8 +244,8 @@ def work_arrays(p: Problem) -> tuple:
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def advance(p, s, units, max_steps, work, jwork, cycles=None):
     """Advance each unit of ``units`` by up to ``max_steps`` steps (or until all its lanes end); ``work``, ``jwork``
-    from :func:`work_arrays` (one pair per thread); ``cycles`` (``State.cycles``, or None) accumulates the processor
-    cycles of each stage (:data:`STAGES`) — an argument, so that without it (``None``) numba compiles no timer code.
+    from :func:`work_arrays` (one pair per thread); ``cycles`` (``State.cycles``) accumulates the processor cycles
+    of each stage (:data:`STAGES`) — an argument, so that without it (left out) numba compiles no timer code.
 
     One function on purpose: every separately compiled function that calls the step costs seconds of
     compile time on a fresh install.
@@ -570,7 +572,9 @@ def march(p: Problem, s: State, *, progress=None, stop=None, target_seconds: flo
     limit = None if max_steps is None else s.step + max_steps
     threads = _threads()
     works = [work_arrays(p) for _ in range(threads)]
-    cycles = s.cycles if p.profile else None  # the stage timers compiled only when profiling
+    # the stage timers compiled only when profiling; otherwise the argument is left out, as every other caller
+    # leaves it (an explicit None would be another specialisation than the omitted one)
+    extra = (s.cycles,) if p.profile else ()
     chunk = 16
     pool = ThreadPoolExecutor(max_workers=threads) if threads > 1 else None
     try:
@@ -587,9 +591,9 @@ def march(p: Problem, s: State, *, progress=None, stop=None, target_seconds: flo
                 parts = _split(units, (unit_steps - s.step).clip(0) * live.sum(axis=1), threads)
                 if pool is None or len(parts) == 1:
                     for part in parts:
-                        advance(p, s, part, n, *works[0], cycles)
+                        advance(p, s, part, n, *works[0], *extra)
                 else:
-                    futures = [pool.submit(advance, p, s, part, n, *works[t], cycles) for t, part in enumerate(parts)]
+                    futures = [pool.submit(advance, p, s, part, n, *works[t], *extra) for t, part in enumerate(parts)]
                     try:
                         for fut in futures:
                             fut.result()
