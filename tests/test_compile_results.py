@@ -137,6 +137,22 @@ def test_march_bit_for_bit(theory, reference):
             assert np.all(np.abs(ref - got) <= 1e-6 * scale), name
 
 
+def test_no_plate_force_shares_the_von_karman_specialisation():
+    """The law without a plate nonlinearity has numba's types of a von Kármán law (a quartic alone), not of its
+    own, and a large-deflection law (quartic, sextic, inertia) has others: a march without the plate force reuses
+    the von Kármán kernel, and the test that the von Kármán kernel holds no large-deflection code still bites."""
+    from numba import typeof
+
+    rng = np.random.default_rng(1)
+    N, npair = 4, 10
+    quartic = plate_law(N, Pw=rng.standard_normal((3, npair)))
+    large = plate_law(N, Pw=rng.standard_normal((3, npair)), P6=rng.standard_normal((2, 4)), tri=[[0, 0, 0], [0, 1, 2],
+                      [1, 1, 3], [2, 3, 3]], S=rng.standard_normal((2, N, N)))
+    assert typeof(plate_law(N)) == typeof(quartic)
+    assert typeof(large) != typeof(quartic)
+    assert not np.any(plate_law(N).Kq) and plate_law(N).Kq.shape == (npair, npair)
+
+
 if __name__ == "__main__":
     if len(sys.argv) != 3 or sys.argv[1] != "--write":
         sys.exit("usage: python tests/test_compile_results.py --write FILE.npz")
