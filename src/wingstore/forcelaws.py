@@ -39,9 +39,10 @@ coefficients 4 Σ_m c_m S_m join the quartic's in the same GEMM (the rows [η | 
 c_m = Σ_p S_m[p] ρ_p, against [K4; 4 Suᵀ Su D], D halving the diagonal pairs), so one scatter serves both.
 
 One compiled specialisation per plate theory: the parts a theory lacks are ``None`` in its
-:class:`PlateLaw` (``Kq`` without any plate nonlinearity, ``K6`` and ``inertia`` for the von Kármán
-plate), and numba prunes the code that reads them, so a run compiles (or loads from its cache) only the law
-of the theory it uses.
+:class:`PlateLaw` (``K6`` and ``inertia`` for the von Kármán plate), and numba prunes the code that reads them,
+so a run compiles (or loads from its cache) only the law of the theory it uses.  The law without any plate
+nonlinearity (:func:`plate_law` ``(N)``) has the von Kármán law's types (a zero ``Kq``): a march without the
+plate force skips the plate code at run time and shares that specialisation.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ class PlateLaw(NamedTuple):
     N: int
     has_sextic: bool
     has_inertia: bool
-    Kq: np.ndarray | None  #: (npair or 2 npair, npair) [K4; 4 Suᵀ Su D] (the pair coefficients' GEMM), or None
+    Kq: np.ndarray  #: (npair or 2 npair, npair) [K4; 4 Suᵀ Su D] (the pair coefficients' GEMM; zero without either)
     K6: np.ndarray | None  #: (ntri, ntri) P6ᵀ diag(μ) P6, or None without a sextic
     inertia: np.ndarray | None  #: Su again where the plate has the inertia, else None (selects the code)
 
@@ -93,12 +94,13 @@ def plate_law(N: int, Pw=None, lam=None, P6=None, mu=None, tri=None, S=None) -> 
     rS = S.shape[0]
     Su = S[:, iu, ju]
     has_sextic, has_inertia = P6.shape[0] > 0, rS > 0
-    Kq = None
-    if Pw.shape[0] > 0 or has_inertia:
-        Kq = (Pw.T * lam) @ Pw
-        if has_inertia:
-            Kq = np.vstack([Kq, 4.0 * (Su.T @ Su) * np.where(iu == ju, 0.5, 1.0)])
-        Kq = np.ascontiguousarray(Kq)
+    # without any plate nonlinearity Kq is zero, not None: the law then has the von Kármán law's types and a march
+    # without the plate force (``has_plate`` false: the plate code skipped at run time) shares that
+    # specialisation of the kernel instead of compiling one of its own
+    Kq = (Pw.T * lam) @ Pw
+    if has_inertia:
+        Kq = np.vstack([Kq, 4.0 * (Su.T @ Su) * np.where(iu == ju, 0.5, 1.0)])
+    Kq = np.ascontiguousarray(Kq)
     K6 = np.ascontiguousarray((P6.T * mu) @ P6) if has_sextic else None
     return PlateLaw(PwT=np.ascontiguousarray(Pw.T), Pw=np.ascontiguousarray(Pw), lam=np.ascontiguousarray(lam),
                     iu=iu.astype(np.int64), ju=ju.astype(np.int64), P6T=np.ascontiguousarray(P6.T),
@@ -128,7 +130,7 @@ def jacobian_work(law) -> tuple:
             np.empty(rS * N), np.empty(rS * N), np.empty(rS * N), np.empty(rS))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def freeplay_force(x, gap, k, literal):
     """Spring force f_s(x_s) [N] for relative deflection ``x`` [m], gap δ [m], stiffness k [N/m]."""
     if literal:
@@ -136,13 +138,13 @@ def freeplay_force(x, gap, k, literal):
     return k * (x - min(max(x, -gap), gap))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def freeplay_slope(x, gap, k):
     """df_s/dx_s (the kink taken one-sided: 0 at |x| = δ)."""
     return k if abs(x) > gap else 0.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
     """out[:, :N] −= the force of the pair coefficients t = [η | ρ] Kq (the quartic and the inertia).
 
@@ -186,7 +188,7 @@ def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
             o[i] -= acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _sextic_force(xi, K6, tri, zeta, t6, out):
     """out[:, :N] −= ∂V6/∂q with the coefficients t6 = ζ K6 of the triples."""
     if K6 is None:
@@ -206,7 +208,7 @@ def _sextic_force(xi, K6, tri, zeta, t6, out):
             out[j, c] -= w * xi[j, a] * xi[j, b]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def add_plate_force(xi, xd, xa, law, out, work):
     """out[:, :N] += the plate's nonlinear generalised force −∂V/∂q + f_I for the rows q = xi[:, :N] with
     velocities ``xd`` and accelerations ``xa`` (used by the inertia part only); ``work`` from :func:`force_work`."""
@@ -215,7 +217,7 @@ def add_plate_force(xi, xd, xa, law, out, work):
     _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _forms_transposed(P, s, t):
     """t = Pᵀ s (the coefficients ∂V/∂(monomial) of weighted squares of the forms P)."""
     for p in range(P.shape[1]):
@@ -225,7 +227,7 @@ def _forms_transposed(P, s, t):
         t[p] = acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def _subtract_weighted_gram(w, B, N, Jq):
     """Jq[:N, :N] -= Bᵀ diag(w) B (the Gauss–Newton part of the Hessian of ½ Σ w_m s_m²)."""
     for i in range(N):
@@ -236,7 +238,7 @@ def _subtract_weighted_gram(w, B, N, Jq):
             Jq[i, l] -= acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
     """Add the plate force's derivatives at one row to Jq = ∂f/∂q, Jv = ∂f/∂q̇, Ja = ∂f/∂q̈ ((n_dof, n_dof), the
     q block); ``work`` from :func:`jacobian_work`."""
@@ -334,7 +336,7 @@ def add_plate_jacobian(xi, xd, xa, law, Jq, Jv, Ja, work):
                 Jq[i, l] -= 4.0 * (sw_ + ua)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def plate_energy_rows(xi, xd, law, V, T):
     """V[j] = the plate's nonlinear potential ½ Σ λ s² + ½ Σ μ t² and T[j] = the kinetic energy of its slaved
     in-plane motion 2 Σ_m (q̇ᵀ S_m q)² [J], for the rows q = xi[:, :N] with velocities q̇ = xd[:, :N]."""
@@ -367,7 +369,7 @@ def plate_energy_rows(xi, xd, law, V, T):
         T[j] = acc
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_spring, out, work):
     """out = f_NL = plate force (−∂V/∂q + f_I) − Σ_s a_s f_s(a_sᵀξ) for the rows of ``xi`` (k, n_dof), velocities
     ``xd`` and accelerations ``xa`` (same shape; read only with the inertia part).
@@ -394,7 +396,7 @@ def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_
                     out[j, i] -= f * a[j, st, i]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def nonlinear_jacobian_row(xi, xd, xa, a, gap, law, k_s, has_plate, has_spring, Jq, Jv, Ja, work):
     """∂f_NL/∂ξ, ∂f_NL/∂ξ̇ and ∂f_NL/∂ξ̈ ((n_dof, n_dof) each, overwritten) at one row (``a`` (S, n_dof), ``gap``
     (S,), ``k_s`` (S,): each store's spring); ``work`` from :func:`jacobian_work`."""
