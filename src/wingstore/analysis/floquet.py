@@ -163,7 +163,19 @@ class FloquetResult:
     trivial: int  #: index of the trivial multiplier (the phase-shift direction)
     theta: float
     dt: float
-    harmonics: int
+    harmonics: int  #: H_s of Hill's method
+    #: H of the harmonic balance whose orbit gave these multipliers (that of the caller's balance unless re-solved
+    #: with more harmonics, ``wingstore.analysis.branches.stability.refined_floquet``)
+    balance_harmonics: int = 0
+    #: (H, largest non-trivial growth [1/s]) of each balance tried, the caller's first; one entry: not refined
+    levels: tuple = ()
+    #: two successive levels agreed (always True when not refined)
+    converged: bool = True
+
+    @property
+    def refined(self) -> bool:
+        """Whether the stability comes from a re-solve with more harmonics (the growth fell in the marginal band)."""
+        return len(self.levels) > 1
 
     @property
     def trivial_error(self) -> float:
@@ -248,7 +260,7 @@ def floquet_multipliers(hb, y: np.ndarray, harmonics: int | None = None) -> Floq
     srt = np.argsort(-np.abs(rho), kind="stable")
     return FloquetResult(rho=rho[srt], mu=mu_r[srt], exponent=logmu[srt] / sy.dt, centroid=cen_r[srt],
                          trivial=int(np.flatnonzero(srt == triv)[0]), theta=float(theta), dt=float(sy.dt),
-                         harmonics=Hs)
+                         harmonics=Hs, balance_harmonics=H)
 
 
 def _real_basis(A: np.ndarray, H: int) -> np.ndarray:

@@ -275,6 +275,8 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
     n_unst = np.full((nb, npt), -1, np.int64)
     growth = np.full((nb, npt), np.nan)
     triv = np.full((nb, npt), np.nan)
+    st_h = np.full((nb, npt), -1, np.int64)
+    refined = np.zeros((nb, npt), bool)
     mre = np.full((nb, npt, n_multipliers), np.nan)
     mim = np.full((nb, npt, n_multipliers), np.nan)
     xre = np.full((nb, npt, H + 1, n), np.nan)
@@ -299,6 +301,7 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
                 n_unst[i, j] = int(np.sum(gr > growth_tol))
                 stable[i, j] = n_unst[i, j] == 0
                 triv[i, j] = fr.trivial_error
+                st_h[i, j], refined[i, j] = fr.balance_harmonics, fr.refined
         for f in br.folds:
             o = hb.outputs(f.y)
             folds.append((i, o["speed_m_s"], o["w_tip_rms_over_h"], o["frequency_hz"], o["beta_rms_deg"]))
@@ -318,6 +321,10 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
                                                 "(-1: not computed)"))
     ds["floquet_growth_1_s"] = (bp, growth, _attrs("1/s", "largest non-trivial Floquet growth rate ln|rho|/T"))
     ds["trivial_multiplier_error"] = (bp, triv, _attrs("1", "|rho_trivial - 1| of Hill's method"))
+    ds["stability_harmonics"] = (bp, st_h, _attrs("1", "H of the balance whose Floquet multipliers gave the "
+                                                      "stability (more than harmonics where refined; -1: none)"))
+    ds["stability_refined"] = (bp, refined, _attrs("1", "largest growth in the marginal band: re-solved with more "
+                                                        "harmonics until two levels agreed (stability.refined_floquet)"))
     ds["multiplier_real"] = (bp + ("multiplier",), mre, _attrs("1", "real part of the non-trivial per-period "
                                                                     "Floquet multipliers rho, by |rho| descending"))
     ds["multiplier_imag"] = (bp + ("multiplier",), mim, _attrs("1", "imaginary part of the same multipliers"))

@@ -19,7 +19,7 @@ from .onset import Onset
 from .problem import GROWTH_TOL, BranchProblem, one_blas_thread
 from .seeding import (Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
                       seed_orbit)
-from .stability import analyse_branch
+from .stability import analyse_branch, refined_floquet
 
 __all__ = ["continue_both_ways", "seeded_branches", "wing_lyapunov", "add_march", "march_to_dict"]
 
@@ -144,8 +144,6 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     (branches, orbits, bands): the new :class:`~wingstore.analysis.branches.Branch` list (start ``seeded``), the
     :class:`MarchedOrbit` of every run, the :class:`Band` list.
     """
-    from ..floquet import floquet_multipliers
-
     growth_tol = GROWTH_TOL if growth_tol is None else growth_tol
     tol = continuation.get("newton_tol", 1e-10)
     it = continuation.get("max_iter", 10)
@@ -188,8 +186,9 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     if stability:
         for o in orbits:
             if o.y is not None:
-                fr = floquet_multipliers(o.hb, o.y, stability_harmonics)
+                fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol)
                 o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
+                o.floquet_harmonics, o.floquet_refined = fr.balance_harmonics, fr.refined
     return new, orbits, _bands(orbits, lyapunov)
 
 
@@ -281,6 +280,11 @@ def add_march(ds, orbits, bands):
                                      a("Hz", "frequency of the refined orbit"))
     ds["marched_floquet_growth_1_s"] = (m, col(lambda o: o.floquet_growth),
                                         a("1/s", "largest non-trivial Floquet growth of the refined orbit"))
+    ds["marched_floquet_harmonics"] = (m, col(lambda o: o.floquet_harmonics, np.int64),
+                                       a("1", "H of the balance that gave that growth (-1: none)"))
+    ds["marched_floquet_refined"] = (m, col(lambda o: o.floquet_refined, bool),
+                                     a("1", "the growth fell in the marginal band and was re-solved with more "
+                                            "harmonics"))
     ds["marched_lyapunov_1_s"] = (m, col(lambda o: o.lyapunov),
                                   a("1/s", "largest Lyapunov exponent (records of speeds with no periodic attractor)"))
     ds["marched_class"] = (m, col(lambda o: o.classification, object),
@@ -313,6 +317,8 @@ def march_to_dict(ds) -> dict:
                      "hb_w_tip_rms_over_h": num("marched_hb_w_tip_rms_over_h"),
                      "hb_frequency_hz": num("marched_hb_frequency_hz"),
                      "floquet_growth_1_s": num("marched_floquet_growth_1_s"),
+                     "floquet_harmonics": (int(ds["marched_floquet_harmonics"].values[i])
+                                           if "marched_floquet_harmonics" in ds else -1),
                      "lyapunov_1_s": num("marched_lyapunov_1_s")})
     bands = [{"speed_lo_m_s": float(ds["band_speed_lo_m_s"].values[j]),
               "speed_hi_m_s": float(ds["band_speed_hi_m_s"].values[j]), "kind": str(ds["band_kind"].values[j])}

@@ -116,6 +116,8 @@ class MarchedOrbit:
     branch: int = -1  #: index of the branch it lies on
     seeded: bool = False  #: whether that branch was continued from this orbit
     floquet_growth: float = math.nan  #: largest non-trivial Floquet growth of the orbit [1/s]
+    floquet_harmonics: int = -1  #: H of the balance that gave it (more than the seed's when refined)
+    floquet_refined: bool = False  #: marginal, re-solved with more harmonics (``stability.refined_floquet``)
     lyapunov: float = math.nan  #: [1/s] (aperiodic records)
     lyapunov_error: float = math.nan
     classification: str = ""  #: ``lco`` class of the Lyapunov run (aperiodic records)

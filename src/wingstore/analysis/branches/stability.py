@@ -6,20 +6,119 @@ or every ``stability_every``-th; changes of the number of unstable multipliers a
 classified (branch point, period doubling, Neimark–Sacker, or grazing when the
 contact set changes there) and located by secant iteration; grazing of ±δ (the
 orbit's x_s extremum touching a gap edge) is located the same way.
+
+Marginal multipliers checked under refinement (:func:`refined_floquet`)
+------------------------------------------------------------------------
+Hill's method at H harmonics resolves the genuine multipliers of a well-resolved orbit
+to far better than the criterion (the marched orbit at y_s/c = 0.68, d = 1.0, 29 m/s,
+paper model: -0.234145 1/s at H = 15, -0.234136 at 20 and 25), but the truncation
+can also leave a spurious eigenvalue next to the unit circle — there ρ = 1.006 -
+0.001i at H = 15 (growth +0.052 1/s, above the 0.05 1/s criterion), gone at H = 20 —
+and near a bifurcation the genuine critical multiplier itself is what a low H gets
+wrong (the typical section with pitch freeplay at 8.4 m/s, in its Neimark–Sacker
+window: -0.163 1/s at H = 3, +0.224 at 8, +0.198 at 13, +0.201 at 30).  Both read
+near |ρ| = 1, where the verdict is fragile.  So a point whose largest non-trivial
+growth lies in the *marginal band* |growth| ≤ :data:`MARGINAL_BAND` × ``growth_tol``
+(5 × 0.05 = 0.25 1/s: both cases above, and the band where a multiplier is within
+e^{±0.25 T} of the unit circle, 3 % per period at the wing's 8 Hz) is re-solved at the
+same speed with H + 5, H + 10, H + 15 harmonics (Newton on the balance from the orbit
+carried over, ``floquet.resize``; Hill's method at H_s + 5, …) until two successive
+levels (the caller's H the first) agree within :data:`AGREE` × ``growth_tol`` (a
+tenth of the criterion: the verdict cannot change between them unless the growth is
+that close to it); the finer of the two gives the point's stability.  Without
+agreement at H + 15 the finest level is kept and the point marked not converged; a
+re-solve that fails (past a fold of the truncated balance) ends the refinement
+there.  Each point's result records the H that gave it (``balance_harmonics``), the
+levels tried and whether they converged.  Points outside the band are not refined:
+their verdict would need a truncation error of more than 0.2 1/s to change.
 """
 
 from __future__ import annotations
 
 import time
+import weakref
+from dataclasses import replace
 
 import numpy as np
 
-from ..floquet import floquet_multipliers
-from .continuation import Branch, BranchPoint, _locate
+from ..floquet import FloquetResult, floquet_multipliers, resize
+from .continuation import Branch, BranchPoint, _locate, _newton, _phase_gradient
 from .harmonic import HarmonicBalance
-from .problem import one_blas_thread
+from .problem import GROWTH_TOL, one_blas_thread
 
-__all__ = ["analyse_branch"]
+__all__ = ["analyse_branch", "refined_floquet", "MARGINAL_BAND", "AGREE", "REFINE_STEP", "REFINE_LEVELS"]
+
+MARGINAL_BAND = 5.0  #: × growth_tol: |growth| within it is re-checked with more harmonics (module docstring)
+AGREE = 0.1  #: × growth_tol: two successive harmonic levels agree when their largest growths are this close
+REFINE_STEP = 5  #: harmonics added per level
+REFINE_LEVELS = 3  #: at most H + 15
+
+_BALANCES: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # hb -> {H: the refined balance}
+
+
+def _balance(hb: HarmonicBalance, H: int) -> HarmonicBalance:
+    """``hb``'s problem, scaling and force evaluation with H harmonics (sample counts scaled when ``hb``'s were
+    set above their minimum)."""
+    cache = _BALANCES.setdefault(hb, {})
+    if H not in cache:
+        r = H / hb.H
+        cache[H] = HarmonicBalance(hb.problem, H, hb.omega_ref, hb.speed_ref, n_time=int(np.ceil(hb.Nt * r)),
+                                   freeplay=hb.freeplay, n_grid=int(np.ceil(hb.n_grid * r)))
+    return cache[H]
+
+
+def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = None, *,
+                    growth_tol: float = GROWTH_TOL, band: float = MARGINAL_BAND, agree: float = AGREE,
+                    step: int = REFINE_STEP, levels: int = REFINE_LEVELS, newton_tol: float = 1e-10,
+                    max_iter: int = 20, fr: FloquetResult | None = None) -> FloquetResult:
+    """Floquet multipliers of the orbit y of ``hb``, re-checked with more harmonics when marginal (module
+    docstring).
+
+    Parameters
+    ----------
+    hb, y
+        The harmonic balance (H harmonics) and its orbit.
+    harmonics
+        H_s of Hill's method at the caller's H (None: H); each refined level adds ``step`` to both.
+    growth_tol
+        The stability criterion [1/s]; the band and the agreement are multiples of it.
+    band, agree, step, levels
+        Refine when |largest growth| ≤ ``band`` × ``growth_tol``; stop when two successive levels agree within
+        ``agree`` × ``growth_tol`` [1/s]; ``levels`` refined levels at most, ``step`` harmonics apart.
+    fr
+        The multipliers at the caller's H when already computed.
+
+    Returns
+    -------
+    FloquetResult
+        That of the level that decided (``balance_harmonics``), with ``levels`` ((H, growth), …) and
+        ``converged``.
+    """
+    fr = floquet_multipliers(hb, y, harmonics) if fr is None else fr
+    g = fr.max_growth()
+    hist = [(hb.H, g)]
+    if not abs(g) <= band * growth_tol:
+        return replace(fr, levels=tuple(hist))
+    Hs = fr.harmonics
+    best, prev, conv = fr, g, False
+    U = hb.speed(y)
+    for j in range(1, int(levels) + 1):
+        h2 = _balance(hb, hb.H + j * step)
+        y2 = resize(hb, y, h2)
+        e = np.zeros(y2.size)
+        e[-1] = 1.0
+        y2, ok, _, _ = _newton(h2, y2, _phase_gradient(h2, y2), e, U / h2.speed_ref, newton_tol, max_iter)
+        if not ok:
+            break
+        f2 = floquet_multipliers(h2, y2, Hs + j * step)
+        g2 = f2.max_growth()
+        hist.append((h2.H, g2))
+        best = f2
+        if abs(g2 - prev) <= agree * growth_tol:
+            conv = True
+            break
+        prev = g2
+    return replace(best, levels=tuple(hist), converged=conv)
 
 
 def _period(hb: HarmonicBalance, p: BranchPoint) -> float:
@@ -39,15 +138,17 @@ def _kind(rho: complex) -> str:
 
 
 def _stability(branch: Branch, harmonics: int | None, growth_tol: float, locate: bool, tol: float, max_iter: int,
-               every: int = 1):
-    """Floquet multipliers at every ``every``-th point (and the last); stability changes between analysed
-    points classified and located where the growth crosses ``growth_tol``."""
+               every: int = 1, refine: bool = True):
+    """Floquet multipliers at every ``every``-th point (and the last), marginal ones re-checked with more
+    harmonics (``refine``, :func:`refined_floquet`); stability changes between analysed points classified and
+    located where the growth crosses ``growth_tol``."""
     t0 = time.perf_counter()
     hb, W = branch.hb, branch.weights
 
     def fl(p):
         if p.floquet is None:
-            p.floquet = floquet_multipliers(hb, p.y, harmonics)
+            p.floquet = (refined_floquet(hb, p.y, harmonics, growth_tol=growth_tol, newton_tol=tol) if refine
+                         else floquet_multipliers(hb, p.y, harmonics))
         return p.floquet
 
     idx = sorted(set(range(0, len(branch.points), max(1, int(every)))) | {len(branch.points) - 1})
@@ -116,10 +217,11 @@ def _grazing(branch: Branch, locate: bool, tol: float, max_iter: int):
 
 @one_blas_thread
 def analyse_branch(br: Branch, stability: bool, stability_harmonics, growth_tol: float, locate: bool, tol: float,
-                   max_iter: int, stability_every: int) -> None:
-    """A traced branch's grazing points and, with ``stability``, its Floquet stability (folds carry none)."""
+                   max_iter: int, stability_every: int, refine: bool = True) -> None:
+    """A traced branch's grazing points and, with ``stability``, its Floquet stability (folds carry none;
+    ``refine``: marginal points re-checked with more harmonics, :func:`refined_floquet`)."""
     _grazing(br, locate, tol, max_iter)
     if stability:
-        _stability(br, stability_harmonics, growth_tol, locate, tol, max_iter, stability_every)
+        _stability(br, stability_harmonics, growth_tol, locate, tol, max_iter, stability_every, refine)
         for f in br.folds:
             f.floquet = None
