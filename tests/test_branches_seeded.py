@@ -188,11 +188,7 @@ def test_branch_out_of_reach_of_the_onsets_is_found_from_the_march():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("d", [0.5, pytest.param(1.0, marks=pytest.mark.xfail(
-    strict=True, reason="at 29 m/s the three marched orbits lie on the branch (amplitude <= 1.7e-3, frequency "
-                        "<= 1e-6) but Hill's method at H = 15 gives them a growth of +0.052 1/s (a spurious pair "
-                        "rho = 1.006 +- 0.001i of the truncation: at H = 20 and 25 the orbit is stable, "
-                        "test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics)"))])
+@pytest.mark.parametrize("d", [0.5, 1.0])
 def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     """y_s/c = 0.68, paper model, d = 0.5 and 1.0: the march at 24, 25, …, 34 m/s from I.C.1–3 (20 s) and the
     branches at H = 15 (Hopf-started and seeded).  Every periodic attractor of the march must lie on a branch
@@ -204,8 +200,10 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     27 m/s on are on one seeded branch over the whole range, 26 m/s: I.C.1–2 aperiodic), amplitude ≤ 1.9e-3,
     frequency ≤ 1.4e-5, all stable (growth ≤ +0.030 1/s at 27–29 m/s, ≤ −0.13 elsewhere); d = 1.0, 24 periodic
     records (rest at 24–25 m/s, the onset-started branch at 26 m/s, the seeded one from 28 m/s; 27 m/s chaotic,
-    λ = 5.1–6.3 1/s), amplitude ≤ 3.0e-3, frequency ≤ 1.1e-5, 21 of 24 stable at H = 15 (the xfail above; the
-    other three are stable with more harmonics)."""
+    λ = 5.1–6.3 1/s), amplitude ≤ 3.0e-3, frequency ≤ 1.1e-5; at H = 15 Hill's method gives the three records
+    at 29 m/s a spurious multiplier ρ = 1.006 (+0.052 1/s), in the marginal band, so their stability is that of
+    the refinement (``branches.stability.refined_floquet``): -0.234 1/s at H = 20 and 25, converged; all 24
+    stable."""
     ds = lco_branches(model_068, d, (18.0, 36.0), 15, seed=True, seed_speeds=np.arange(24.0, 34.01, 1.0),
                       stability=True, stability_every=1000, max_points=200)
     rows = [r for r in branches_to_dict(ds)["marched"] if r["kind"] == "periodic"]
@@ -216,15 +214,19 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
         assert abs(r["hb_frequency_hz"] / r["frequency_hz"] - 1) < 0.015, r
     for r in rows:
         assert r["floquet_growth_1_s"] <= 0.05, r
+    if d == 1.0:  # the refinement is what decides at 29 m/s (H = 15 alone reads +0.052 1/s there)
+        at29 = [r for r in rows if r["speed_m_s"] == 29.0]
+        assert at29 and all(r["floquet_harmonics"] > 15 for r in at29), at29
 
 
 @pytest.mark.slow
 def test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics(model_068):
-    """The one deviation of the wing check (d = 1.0, 29 m/s): seeded at H = 15 the marched orbit has a pair of
-    multipliers ρ ≈ 1.006 ± 0.001i (growth +0.052 1/s, above the 0.05 1/s criterion); with more harmonics the
-    pair is gone and the orbit is stable, as the march says: at H = 20 and 25 the largest growth is -0.234 1/s
-    (the same to 1e-6 1/s, converged; measured) with the orbit's rms unchanged to 1e-6.  The test: stable at
-    H = 20 and 25 (growth < -0.1 1/s) and the two growths within 1e-3 1/s."""
+    """The marginal point of the wing check (d = 1.0, 29 m/s), solved directly at more harmonics (the reference
+    of the refinement there): seeded at H = 15 the marched orbit has a spurious multiplier ρ ≈ 1.006 ± 0.001i
+    (growth +0.052 1/s, above the 0.05 1/s criterion); with more harmonics it is gone and the orbit is stable,
+    as the march says: at H = 20 and 25 the largest growth is -0.234 1/s (the same to 1e-6 1/s, converged;
+    measured) with the orbit's rms unchanged to 1e-6.  The test: stable at H = 20 and 25 (growth < -0.1 1/s)
+    and the two growths within 1e-3 1/s."""
     from wingstore.analysis.branches import wing_problem
     from wingstore.analysis.floquet import floquet_multipliers
 

@@ -121,10 +121,13 @@ def test_continuation_agrees_with_the_march_within_a_grid_step(gap):
     bisected by marching) against the marched rules (``lco.transition_speed``, ``lco.jump``) on I.C.1 records at
     the full run's U/Uf step (1/29, 10 s each) over 0.9-1.6 Uf.  The marched estimates are known to one grid step
     (docs/conventions.md: the sample on each side of the transition), so the two must agree within ±0.035 U/Uf.
-    d = 0 is not in the check: there the marched estimate is limited by the record, not the grid (near the
-    supercritical Hopf point the growth rate tends to zero and the 10 s records from I.C.1 have not reached the
-    LCO): measured 1.038 against the continuation's 1.000 (the Hopf point, the paper's value), 0.038 apart.
-    (~1 minute on 2 cores.)"""
+    d = 0 is not in the check: there the two rules read different things, whatever the record.  The LCO rises
+    continuously from the Hopf point (Uf) and reaches 1 h only at ~1.06 Uf; the march's rule extrapolates its
+    first three large (≥ 1 h) grid points to zero amplitude at 0.93 Uf, below Uf, and so returns its lower bound, the last grid
+    speed below 1 h (1.038: 0.77 h there, settled within ~3 s at a growth of +2.6 1/s; the same 1.038 from
+    10, 20, 40 and 80 s records, and 1.055 on grids of half and a quarter the step), while the continuation's
+    bound is the lowest speed of the stable stretch, the Hopf point: 1.000 (the paper's value).  (~1 minute
+    on 2 cores.)"""
     from wingstore.analysis.branches import lco_branches
     from wingstore.analysis.flutter import flutter_speed
     from wingstore.analysis.lco import jump, transition_speed
