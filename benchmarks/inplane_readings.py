@@ -9,7 +9,8 @@ of both families).  Each reading is the ``paper`` model with ``[plate] inplane_b
 von Kármán coupling):
 ``coupled`` (the paper model: mxy coupled in-plane eigenmodes), ``components`` (their u- and v-components as
 2 × mxy separate functions) and ``families`` (mxy modes of the u-only and of the v-only in-plane problems).
-Nothing is fitted: every number is the model's, every reference is the paper's (``wingstore.paper``).
+Nothing is fitted: every number is the model's, every reference is the paper's (``wingstore.paper``).  The
+readings, the energy ratio and the LCO study are ``wingstore.report.readings``'s (the full report's table uses them).
 
 Measured, per reading:
 
@@ -33,7 +34,6 @@ records are ``--duration`` s long with the first half discarded (the report's ru
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import time
@@ -42,46 +42,11 @@ import wingstore  # noqa: F401, I001  (before NumPy: it chooses single-threaded 
 import numpy as np
 
 from wingstore import paper
-from wingstore.analysis.flutter import flutter_speed
 from wingstore.analysis.lco import jump, lco_metrics, transition_speed
 from wingstore.analysis.simulate import simulate
 from wingstore.config import INPLANE_BASES, Case, InitialCondition, ModelConfig, Sweep
-from wingstore.model import build_model, build_wing, plate_force
+from wingstore.report.readings import LCO_SPAN, energy_ratios, flutter_speeds, lco_study, reading_config
 from wingstore.reproduce import beta0_study, experiment_spectrum_study, rest_angle_study
-from wingstore.structure.vonkarman import truncation_family
-
-LCO_SPAN, LCO_RATIO = 0.68, 1.22
-
-
-def reading_config(reading: str, mxy: int) -> ModelConfig:
-    """The ``paper`` model with the in-plane expansion read as ``reading`` (mxy functions per family)."""
-    base = ModelConfig.preset("paper")
-    return dataclasses.replace(base, plate=dataclasses.replace(base.plate, in_plane_modes=mxy,
-                                                               inplane_basis=reading))
-
-
-def energy_ratios(cfg: ModelConfig, mxy: tuple[int, ...]) -> dict:
-    """Membrane energy along plate modes 1–3 over the exact condensation's, by mxy."""
-    wing = build_wing(cfg)
-    exact = plate_force(wing, ModelConfig.preset("converged", cfg).plate)
-    unit = np.eye(wing.n_modes)[:3]
-    family = truncation_family(wing.modes, cfg.plate, mxy, basis=cfg.plate.inplane_basis)
-    return {int(m): [float(f.energy(e) / exact.energy(e)) for e in unit] for m, f in family.items()}
-
-
-def flutter_speeds(cfg: ModelConfig, spans) -> dict:
-    """Uf [m/s] by store span (linear: the same for every reading)."""
-    return {s: float(flutter_speed(build_model(cfg.with_store_span(s))).speed) for s in spans}
-
-
-def lco_study(cfg: ModelConfig, uf: dict, duration: float) -> dict:
-    """The LCO at y_s/c = 0.68, U/Uf = 1.22, I.C.1 for the gaps of Fig. 16b."""
-    gaps = tuple(paper.LCO_FREQUENCY_068_AT_122)
-    cases = [Case(store_span=LCO_SPAN, speed=LCO_RATIO * uf[LCO_SPAN], gap_ratio=d, ic=InitialCondition.paper(1))
-             for d in gaps]
-    met = lco_metrics(simulate(cases, config=cfg, duration=duration))
-    return {d: {"frequency_hz": float(met.frequency_hz[k]), "w_tip_rms_over_h": float(met.w_tip_rms_over_h[k])}
-            for k, d in enumerate(gaps)}
 
 
 def grid_study(cfg: ModelConfig, uf: dict, duration: float) -> dict:

@@ -131,6 +131,14 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         ds[f"beta0{sfx}"] = beta0_study(cfgs[m], p.beta0_points, p.beta0_duration, progress)
         timings[f"histories_{m}_s"] = time.perf_counter() - t
 
+    readings = None
+    if p.inplane_readings:  # the readings of the paper's in-plane expansion against the paper's numbers
+        from .report.readings import readings_table
+
+        t = time.perf_counter()
+        readings = readings_table(uf["paper"], p.history_duration)
+        timings["inplane_readings_s"] = time.perf_counter() - t
+
     t = time.perf_counter()
     diagrams, trans = branch_studies(cfgs, uf, p, progress,
                                      workers=(os.cpu_count() or 1) if workers is None else workers)
@@ -178,6 +186,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                "timings": timings, "data": sorted([*files.values(), *branch_files,
                                                    *(f"sweep{_suffix(m)}/sweep.nc" for m in MODEL_NAMES)]),
                "figures": [f["png"] for f in figures if f.get("png")]}
+    if readings is not None:
+        summary["inplane_readings"] = readings
     atomic_write_text(out / "summary.json", json.dumps(jsonable(summary), indent=2, allow_nan=False))
     write_report(out / "report.html", figures, rows, summary)
     return summary

@@ -93,6 +93,29 @@ def _figure(f: dict) -> str:
             f'<figcaption>{html.escape(f["caption"])}{pdf}</figcaption></figure>')
 
 
+def _readings_section(rows: list[dict] | None) -> str:
+    """The readings of the paper's in-plane expansion side by side (``report.readings.readings_table``)."""
+    if not rows:
+        return ""
+    readings = list(dict.fromkeys(r["reading"] for r in rows))
+    quantities = list(dict.fromkeys((r["quantity"], r["unit"], r["paper"]) for r in rows))
+    by = {(r["reading"], r["quantity"]): r for r in rows}
+    head = "<tr><th>quantity</th><th>unit</th><th>paper</th>" + "".join(
+        f"<th>ours: {html.escape(m)}</th><th>difference</th>" for m in readings) + "</tr>"
+    body = []
+    for q, unit, ref in quantities:
+        cells = [f"<td>{_cell(q)}</td><td>{_cell(unit)}</td><td>{_cell(ref)}</td>"]
+        for m in readings:
+            r = by.get((m, q), {})
+            d = r.get("difference")
+            cells.append(f"<td>{_cell(r.get('ours'))}</td><td>{'' if d is None else f'{d:+.1%}'}</td>")
+        body.append("<tr>" + "".join(cells) + "</tr>")
+    return (f'<h2 id="inplane-readings">Readings of the paper\'s in-plane expansion</h2>\n<p>The <i>paper</i> model '
+            f"with <code>[plate] inplane_basis</code> set to each reading of eqs 1&ndash;2 (<code>docs/model.md</code>"
+            f"): {', '.join(html.escape(m) for m in readings)}; differences relative to the paper's value (the "
+            f"energy's: the exact condensation). Nothing is fitted.</p>\n<table>{head}{''.join(body)}</table>")
+
+
 def write_report(path, figures: list[dict], rows: list[dict], summary: dict) -> Path:
     """Write ``report.html``: the comparison table, the figures with their captions and the run's facts."""
     from .. import __version__
@@ -129,6 +152,7 @@ attribute.</p>
 <p>Differences are reported, not tuned away; <code>docs/validation.md</code> explains each.
 A row "not resolved" needs the full run's grids (see its note).</p>
 {_models_section(summary, static)}
+{_readings_section(summary.get("inplane_readings"))}
 <h2>Figures</h2>
 {''.join(_figure(f) for f in others)}
 <h2>Data (NetCDF, open with <code>xarray.open_dataset</code>)</h2>

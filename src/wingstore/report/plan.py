@@ -50,6 +50,8 @@ class Plan:
     beta0_tol: float = 0.01  #: [deg]: the beta(0) threshold bisected by marching to this
     #: the paper's truncations of the static study (in-plane modes mxy; 200 is the paper model's)
     static_mxy: tuple = (50, 200, 800)
+    #: the readings table of the paper's in-plane expansion (``report.readings``; the full run only)
+    inplane_readings: bool = False
 
 
 def plan(quick: bool = False) -> Plan:
@@ -61,4 +63,4 @@ def plan(quick: bool = False) -> Plan:
                     branch_harmonics=4, branch_stability_every=10, branch_max_points=40, basin_grid=12,
                     seed_step=0.1, transition_tol=0.005)
     return Plan(spans_linear=36, sweep=Sweep(), history_duration=10.0, beta0_points=41, beta0_duration=10.0,
-                vg_speeds=80, aero_sensitivity=True)
+                vg_speeds=80, aero_sensitivity=True, inplane_readings=True)
