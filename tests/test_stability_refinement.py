@@ -109,3 +109,18 @@ def test_dataset_records_the_harmonics_of_each_verdict(coarse):
         assert (ds.stability_refined.values[0, :n][done] == inside).all()
         assert (H[done][inside] > 3).all() and (H[done][~inside] == 3).all()
         assert unstable_window == window.sum()
+
+
+def test_an_attractors_unstable_reading_is_refined_outside_the_band(coarse):
+    """``attractor=True`` (a marched record: the march says it attracts) refines every reading above the band's
+    lower edge.  With the band narrowed to 1 × the criterion, the H = 8 point at 8.4 m/s (+0.22 1/s) lies above
+    it: not refined as a branch point, refined as an attractor — to the H = 30 growth within two tenths of the
+    criterion, as above (here the reading stands: the orbit is unstable, and no march would call it an
+    attractor); the 13 m/s point (-0.45 1/s) lies below the lower edge and is not refined either way."""
+    _, br, _ = coarse
+    hb, y = _solve_at(br, 8.4, 8, _upper(br, 8.4))
+    assert not refined_floquet(hb, y, band=1.0).refined
+    fr = refined_floquet(hb, y, band=1.0, attractor=True)
+    assert fr.refined and fr.converged and abs(fr.max_growth() - _reference(hb, y)) <= 2 * AGREE * GROWTH_TOL
+    hb, y = _solve_at(br, 13.0, 8, _upper(br, 13.0))
+    assert not refined_floquet(hb, y, attractor=True).refined

@@ -186,7 +186,8 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     if stability:
         for o in orbits:
             if o.y is not None:
-                fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol)
+                fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol,
+                                     attractor=True)  # the march found it: an unstable reading is checked
                 o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
                 o.floquet_harmonics, o.floquet_refined = fr.balance_harmonics, fr.refined
     return new, orbits, _bands(orbits, lyapunov)

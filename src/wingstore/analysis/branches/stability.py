@@ -30,7 +30,17 @@ agreement at H + 15 the finest level is kept and the point marked not converged;
 re-solve that fails (past a fold of the truncated balance) ends the refinement
 there.  Each point's result records the H that gave it (``balance_harmonics``), the
 levels tried and whether they converged.  Points outside the band are not refined:
-their verdict would need a truncation error of more than 0.2 1/s to change.
+their verdict would need a truncation error of more than 0.2 1/s to change — except
+an orbit the march found as an attractor (``attractor``: the records of
+``seeded_branches``), whose every reading above the band's lower edge is refined,
+since the march says it is stable: at the report's H = 8 the marched attractors at
+y_s/c = 0.68, d = 1.0, 1.25 and 1.35 Uf read +2.57 and +0.48 1/s, far outside the
+band, and -3.43 and -4.30 1/s at H = 18 and 23 (converged); spurious readings come
+and go with H (1.10 Uf: -0.080 at H = 8, +0.090 at 13, -0.080 at 18 and 23), hence
+the agreement of two successive levels.  Branch points are not refined outside the
+band (50 of the 70 analysed points of that diagram are unstable: checking them all
+would cost several times the diagram), so an unstable reading of a branch point
+at H = 8 far from the band is the truncation's verdict, unchecked.
 """
 
 from __future__ import annotations
@@ -70,7 +80,7 @@ def _balance(hb: HarmonicBalance, H: int) -> HarmonicBalance:
 def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = None, *,
                     growth_tol: float = GROWTH_TOL, band: float = MARGINAL_BAND, agree: float = AGREE,
                     step: int = REFINE_STEP, levels: int = REFINE_LEVELS, newton_tol: float = 1e-10,
-                    max_iter: int = 20, fr: FloquetResult | None = None) -> FloquetResult:
+                    max_iter: int = 20, fr: FloquetResult | None = None, attractor: bool = False) -> FloquetResult:
     """Floquet multipliers of the orbit y of ``hb``, re-checked with more harmonics when marginal (module
     docstring).
 
@@ -87,6 +97,9 @@ def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = 
         ``agree`` × ``growth_tol`` [1/s]; ``levels`` refined levels at most, ``step`` harmonics apart.
     fr
         The multipliers at the caller's H when already computed.
+    attractor
+        The orbit is known to attract (a periodic record of the march, the independent check): every reading
+        above the band's lower edge is refined too, not only those inside it (module docstring).
 
     Returns
     -------
@@ -97,7 +110,7 @@ def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = 
     fr = floquet_multipliers(hb, y, harmonics) if fr is None else fr
     g = fr.max_growth()
     hist = [(hb.H, g)]
-    if not abs(g) <= band * growth_tol:
+    if not (abs(g) <= band * growth_tol or (attractor and g > -band * growth_tol)):
         return replace(fr, levels=tuple(hist))
     Hs = fr.harmonics
     best, prev, conv = fr, g, False
