@@ -324,7 +324,8 @@ def branches_dataset(problem: BranchProblem, branches: list, onsets: dict, growt
     ds["stability_harmonics"] = (bp, st_h, _attrs("1", "H of the balance whose Floquet multipliers gave the "
                                                       "stability (more than harmonics where refined; -1: none)"))
     ds["stability_refined"] = (bp, refined, _attrs("1", "largest growth in the marginal band: re-solved with more "
-                                                        "harmonics until two levels agreed (stability.refined_floquet)"))
+                                                        "harmonics until two levels agreed "
+                                                        "(stability.refined_floquet)"))
     ds["multiplier_real"] = (bp + ("multiplier",), mre, _attrs("1", "real part of the non-trivial per-period "
                                                                     "Floquet multipliers rho, by |rho| descending"))
     ds["multiplier_imag"] = (bp + ("multiplier",), mim, _attrs("1", "imaginary part of the same multipliers"))

@@ -17,7 +17,7 @@ from .continuation import Branch, BranchPoint, _advance, _amplitude, _newton, _p
 from .harmonic import HarmonicBalance
 from .onset import Onset
 from .problem import GROWTH_TOL, BranchProblem, one_blas_thread
-from .seeding import (Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
+from .seeding import (SAME_TOL, Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
                       seed_orbit)
 from .stability import analyse_branch, refined_floquet
 
@@ -184,10 +184,16 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
         log.info("seeded branch %d from %s at %.4g m/s: %d points, %s", o.branch, o.run.ic, o.run.speed,
                  len(br.points), br.stop_reason)
     if stability:
+        done = []  # (speed, features, ω, result): records of one speed on the same orbit share its analysis
         for o in orbits:
             if o.y is not None:
-                fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol,
-                                     attractor=True)  # the march found it: an unstable reading is checked
+                U, F, om = o.hb.speed(o.y), _features(o.hb, o.y), o.hb.omega(o.y)
+                fr = next((r for u, f, w, r in done if u == U and abs(w / om - 1) <= SAME_TOL
+                           and np.linalg.norm(f - F) <= SAME_TOL * max(np.linalg.norm(F), 1e-300)), None)
+                if fr is None:
+                    fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol,
+                                         attractor=True)  # the march found it: an unstable reading is checked
+                    done.append((U, F, om, fr))
                 o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
                 o.floquet_harmonics, o.floquet_refined = fr.balance_harmonics, fr.refined
     return new, orbits, _bands(orbits, lyapunov)
