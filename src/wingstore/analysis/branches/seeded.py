@@ -17,9 +17,9 @@ from .continuation import Branch, BranchPoint, _advance, _amplitude, _newton, _p
 from .harmonic import HarmonicBalance
 from .onset import Onset
 from .problem import GROWTH_TOL, BranchProblem, one_blas_thread
-from .seeding import (Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
+from .seeding import (SAME_TOL, Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
                       seed_orbit)
-from .stability import analyse_branch
+from .stability import analyse_branch, refined_floquet
 
 __all__ = ["continue_both_ways", "seeded_branches", "wing_lyapunov", "add_march", "march_to_dict"]
 
@@ -144,8 +144,6 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     (branches, orbits, bands): the new :class:`~wingstore.analysis.branches.Branch` list (start ``seeded``), the
     :class:`MarchedOrbit` of every run, the :class:`Band` list.
     """
-    from ..floquet import floquet_multipliers
-
     growth_tol = GROWTH_TOL if growth_tol is None else growth_tol
     tol = continuation.get("newton_tol", 1e-10)
     it = continuation.get("max_iter", 10)
@@ -186,10 +184,18 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
         log.info("seeded branch %d from %s at %.4g m/s: %d points, %s", o.branch, o.run.ic, o.run.speed,
                  len(br.points), br.stop_reason)
     if stability:
+        done = []  # (speed, features, ω, result): records of one speed on the same orbit share its analysis
         for o in orbits:
             if o.y is not None:
-                fr = floquet_multipliers(o.hb, o.y, stability_harmonics)
+                U, F, om = o.hb.speed(o.y), _features(o.hb, o.y), o.hb.omega(o.y)
+                fr = next((r for u, f, w, r in done if u == U and abs(w / om - 1) <= SAME_TOL
+                           and np.linalg.norm(f - F) <= SAME_TOL * max(np.linalg.norm(F), 1e-300)), None)
+                if fr is None:
+                    fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol,
+                                         attractor=True)  # the march found it: an unstable reading is checked
+                    done.append((U, F, om, fr))
                 o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
+                o.floquet_harmonics, o.floquet_refined = fr.balance_harmonics, fr.refined
     return new, orbits, _bands(orbits, lyapunov)
 
 
@@ -281,6 +287,11 @@ def add_march(ds, orbits, bands):
                                      a("Hz", "frequency of the refined orbit"))
     ds["marched_floquet_growth_1_s"] = (m, col(lambda o: o.floquet_growth),
                                         a("1/s", "largest non-trivial Floquet growth of the refined orbit"))
+    ds["marched_floquet_harmonics"] = (m, col(lambda o: o.floquet_harmonics, np.int64),
+                                       a("1", "H of the balance that gave that growth (-1: none)"))
+    ds["marched_floquet_refined"] = (m, col(lambda o: o.floquet_refined, bool),
+                                     a("1", "the growth fell in the marginal band and was re-solved with more "
+                                            "harmonics"))
     ds["marched_lyapunov_1_s"] = (m, col(lambda o: o.lyapunov),
                                   a("1/s", "largest Lyapunov exponent (records of speeds with no periodic attractor)"))
     ds["marched_class"] = (m, col(lambda o: o.classification, object),
@@ -313,6 +324,8 @@ def march_to_dict(ds) -> dict:
                      "hb_w_tip_rms_over_h": num("marched_hb_w_tip_rms_over_h"),
                      "hb_frequency_hz": num("marched_hb_frequency_hz"),
                      "floquet_growth_1_s": num("marched_floquet_growth_1_s"),
+                     "floquet_harmonics": (int(ds["marched_floquet_harmonics"].values[i])
+                                           if "marched_floquet_harmonics" in ds else -1),
                      "lyapunov_1_s": num("marched_lyapunov_1_s")})
     bands = [{"speed_lo_m_s": float(ds["band_speed_lo_m_s"].values[j]),
               "speed_hi_m_s": float(ds["band_speed_hi_m_s"].values[j]), "kind": str(ds["band_kind"].values[j])}
