@@ -108,13 +108,19 @@ def integrate_section(U, y0, t_end, gap=GAP, k_lin=0.0, k_gap=None, p=SECTION, m
     ``more``: as ``section_problem``)."""
     M, C, K, ka = _section_matrices(U, p)
     K = K + np.diag([0.0, k_lin])
-    laws = ((ka if k_gap is None else k_gap, gap),) + tuple(more)
+    laws = tuple((float(k), float(g)) for k, g in ((ka if k_gap is None else k_gap, gap),) + tuple(more))
     Mi = np.linalg.inv(M)
+    # y' = A y + Mi (0, -f_spring): the linear part as one matrix, the springs' pitch moment on Python floats
+    # (the right-hand side is the integration's cost: ~10^5 calls per record)
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Mi @ K, -Mi @ C]])
+    col = np.concatenate([np.zeros(2), Mi[:, 1]])
 
     def rhs(t, y):
-        a = y[1]
-        f = np.array([0.0, -sum(k * (a - min(max(a, -g), g)) for k, g in laws)])
-        return np.concatenate([y[2:], Mi @ (f - C @ y[2:] - K @ y[:2])])
+        a = float(y[1])
+        s = 0.0
+        for k, g in laws:
+            s += k * (a - min(max(a, -g), g))
+        return A @ y - s * col
 
     events = []
     for lev in [s * g for _, g in laws for s in (1, -1)]:

@@ -3,14 +3,13 @@ the samples run through the same batch machinery as sweeps, so scale-out changes
 give (docs/model.md, freeplay clearance)."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from wingstore.clearance import loads_clearance, run_clearance
 
+from conftest import run_cli
 from dask_cluster import dask_cluster
 
 CASE = """
@@ -37,10 +36,8 @@ def test_clearance_on_a_dask_cluster_gives_the_local_result(tmp_path):
     pytest.importorskip("distributed")
     case = tmp_path / "case.toml"
     case.write_text(CASE)
-    with dask_cluster() as addr:
-        r = subprocess.run([sys.executable, "-m", "wingstore.cli", "clearance", str(case), "--out",
-                            str(tmp_path / "dask"), "--scheduler", addr, "--json", "--quiet"],
-                           capture_output=True, text=True, timeout=300)
+    with dask_cluster() as addr:  # the command in this process (run_cli), the samples in the cluster's worker
+        r = run_cli("clearance", case, "--out", tmp_path / "dask", "--scheduler", addr, "--json", "--quiet")
     assert r.returncode == 0, r.stderr
     remote = json.loads(r.stdout)
     local = run_clearance(loads_clearance(CASE), tmp_path / "local", figures=False)

@@ -185,9 +185,18 @@ def _umask_run(tmp_path, mask):
 
 
 def test_files_follow_the_umask(tmp_path):
-    """Result files are created 0666 & ~umask, like any file the user makes (mkstemp's 0600 is not used)."""
-    assert _umask_run(tmp_path, "022") == 0o644
+    """Result files are created 0666 & ~umask, like any file the user makes (mkstemp's 0600 is not used): a
+    process started with umask 077 writes 0600; in this process, the command under umask 022 writes 0644 (the
+    kernel applies the umask when the file is created, so one process start shows the umask of the process is
+    the one used)."""
     assert _umask_run(tmp_path, "077") == 0o600
+    old = os.umask(0o022)
+    try:
+        assert run_cli("simulate", "--speed", "15", "--duration", "2", "--quiet", "--save",
+                       tmp_path / "run-022.nc").returncode == 0
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "run-022.nc").stat().st_mode) == 0o644
     old = os.umask(0o022)
     try:
         p = atomic_write(tmp_path / "x.bin", b"abc")
@@ -255,7 +264,9 @@ def _sweep(case, out, *extra, env=None, **kw):
 
 def test_two_sweeps_into_one_directory(tmp_path):
     """The second sweep into a busy --out is refused with who holds it; the first completes; a different study
-    into the finished directory is refused unless --replace."""
+    into the finished directory is refused unless --replace.  The first sweep is a process of its own (it holds
+    the lock); the later commands run in this process (``run_cli``: the lock is an ``fcntl.flock`` of a file this
+    process opens itself, so it conflicts with the other process's as a second process's would)."""
     case = tmp_path / "c.toml"
     case.write_text(CASE.replace("duration = 2.0", "duration = 6.0"))
     out = tmp_path / "out"
@@ -264,7 +275,7 @@ def test_two_sweeps_into_one_directory(tmp_path):
     while time.time() < deadline and not (out / ".wingstore.lock").exists():
         time.sleep(0.05)
     time.sleep(0.5)
-    second = cli("sweep", str(case), "--out", str(out), "--workers", "1", "--quiet")
+    second = run_cli("sweep", str(case), "--out", str(out), "--workers", "1", "--quiet")
     msg = _one_line_error(second, "in use by another wingstore sweep", "pid")
     assert str(first.pid) in msg
     assert first.wait(timeout=300) == 0, first.stderr.read()
@@ -272,8 +283,8 @@ def test_two_sweeps_into_one_directory(tmp_path):
     assert sorted(ds["case"].values.tolist()) == [0, 1, 2, 3]
     other = tmp_path / "other.toml"
     other.write_text(CASE.replace("speeds = [15.0, 28.0]", "speeds = [16.0, 28.0]"))
-    _one_line_error(cli("sweep", str(other), "--out", str(out), "--quiet"), "different study", "--replace")
-    r = cli("sweep", str(other), "--out", str(out), "--quiet", "--workers", "0", "--replace")
+    _one_line_error(run_cli("sweep", str(other), "--out", str(out), "--quiet"), "different study", "--replace")
+    r = run_cli("sweep", str(other), "--out", str(out), "--quiet", "--workers", "0", "--replace")
     assert r.returncode == 0, r.stderr
     assert float(xr.open_dataset(out / "sweep.nc")["speed"].min()) == 16.0
 
@@ -287,7 +298,9 @@ def test_resume_with_the_cache_off_recomputes_nothing(tmp_path):
                     + "[plate]\nmesh_divisions = 12\nn_modes = 6\n[lattice]\nkm = 8\nwake_rows = 16\n")
     out = tmp_path / "out"
     env = {"WINGSTORE_CACHE": "off"}
-    assert _sweep(case, out, "--workers", "0", env=env).wait(timeout=300) == 0
+    # the first run in this process (the first build of this coarse model here), the rerun a fresh process: two
+    # independent builds
+    assert run_cli("sweep", str(case), "--out", str(out), "--workers", "0", "--quiet", env=env).returncode == 0
     batches = sorted((out / "batches").glob("batch-*.nc"))
     assert len(batches) == 4
     mtimes = {p: p.stat().st_mtime_ns for p in batches}
@@ -373,7 +386,7 @@ def test_workers_die_with_their_parent_and_ctrl_c_keeps_batches(tmp_path):
     assert stopped < 5.0
     kept = list((out / "batches").glob("batch-*.nc"))
     assert done_before < len(kept) < 32
-    r = cli("sweep", str(case), "--out", str(out), "--workers", "0", "--quiet")
+    r = run_cli("sweep", str(case), "--out", str(out), "--workers", "0", "--quiet")  # the next start: here
     assert r.returncode == 0, r.stderr
     assert sorted(xr.open_dataset(out / "sweep.nc")["case"].values.tolist()) == list(range(32))
 

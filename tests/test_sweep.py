@@ -14,6 +14,7 @@ import xarray as xr
 from wingstore.casefile import loads_study
 from wingstore.sweep import expand_cases, run_sweep
 
+from conftest import run_cli
 from dask_cluster import dask_cluster
 
 # one store location, 2 gaps x 4 speeds x 1 I.C. = 8 cases; batches of 2 -> 4 batches
@@ -55,7 +56,8 @@ def test_cases_expand_in_speed_order(tmp_path):
 
 
 def test_killed_sweep_restarts_and_loses_nothing(tmp_path):
-    """SIGKILL the sweep (parent and workers) after its first batch lands; the rerun finishes the rest."""
+    """SIGKILL the sweep (parent and workers) after its first batch lands; the rerun (the command in this process,
+    its batches here too: which process marches a batch is not what a restart reads) finishes the rest."""
     case = _case(tmp_path, duration=3.0)
     out = tmp_path / "out"
     proc = subprocess.Popen(_cli("sweep", str(case), "--out", str(out), "--workers", "1", "--quiet"),
@@ -69,8 +71,7 @@ def test_killed_sweep_restarts_and_loses_nothing(tmp_path):
     assert 1 <= len(first) < 4, f"the kill should land mid-sweep, found {first}"
     assert not (out / "sweep.nc").exists()
     mtimes = {p: p.stat().st_mtime_ns for p in (out / "batches").glob("batch-*.nc")}
-    r = subprocess.run(_cli("sweep", str(case), "--out", str(out), "--workers", "1", "--quiet"),
-                       capture_output=True, text=True, timeout=300)
+    r = run_cli("sweep", str(case), "--out", str(out), "--workers", "0", "--quiet")
     assert r.returncode == 0, r.stderr
     assert len(list((out / "batches").glob("batch-*.nc"))) == 4
     for p, m in mtimes.items():  # finished batches were skipped, not redone
@@ -82,11 +83,12 @@ def test_killed_sweep_restarts_and_loses_nothing(tmp_path):
 
 
 def test_dask_scheduler_gives_the_local_results(tmp_path):
+    """``sweep --scheduler ADDRESS`` (the command in this process, the cases in the cluster's worker process) gives
+    the local results."""
     pytest.importorskip("distributed")
     case = _case(tmp_path, duration=2.0)
     with dask_cluster() as addr:
-        r = subprocess.run(_cli("sweep", str(case), "--out", str(tmp_path / "dask"), "--scheduler", addr, "--quiet"),
-                           capture_output=True, text=True, timeout=300)
+        r = run_cli("sweep", str(case), "--out", str(tmp_path / "dask"), "--scheduler", addr, "--quiet")
         assert r.returncode == 0, r.stderr
     remote = _check_complete(tmp_path / "dask", 8)
     local = run_sweep(loads_study(case.read_text()), tmp_path / "local")
