@@ -165,6 +165,15 @@ def section_branch():
     return branches_dataset(p, branches, onsets), branches[0]
 
 
+@pytest.fixture(scope="module")
+def vk_branch_d0(model_068):
+    """The von Kármán branch at y_s/c = 0.68, d = 0 (H = 15, 120 points from the onset over 18–34 m/s), continued
+    once for the tests that read it (the continuation does not look ahead: its first 30 points are those of a
+    30-point run)."""
+    p = wing_problem(model_068, 0.0, True)
+    return p, continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=120)
+
+
 # --------------------------------------------------------------------------------------------- the formulation
 
 
@@ -208,15 +217,14 @@ def test_freeplay_branch_is_homogeneous_in_the_gap(model_068):
             assert np.abs(a - b).max() <= 1e-6 * np.abs(b).max()
 
 
-def test_orbit_is_an_invariant_circle_of_the_march(model_068):
+def test_orbit_is_an_invariant_circle_of_the_march(vk_branch_d0):
     """The harmonic balance is of the discrete map itself (aerodynamic states eliminated exactly per
     harmonic, the half-step phase z^{1/2} and cos(kθ/2) factors): marching the map from a point of the HB
     orbit must stay on the orbit, K(φ + nθ).  At d = 0 with the von Kármán term (smooth, exponential
     convergence) H = 15 leaves ~1e-10 of truncation; 1e-8 over three periods (measured 3e-13 at 0.9 h,
-    5e-9 at 2.6 h)."""
-    p = wing_problem(model_068, 0.0, True)
-    br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=30)
-    hb, y = br.hb, br.points[-1].y
+    5e-9 at 2.6 h; the orbit: the 30th point of the branch)."""
+    p, br = vk_branch_d0
+    hb, y = br.hb, br.points[29].y
     theta = hb.omega(y) * p.system(hb.speed(y)).dt
     n = int(3 * 2 * np.pi / theta)
     X = march(p, hb.speed(y), orbit_states(hb, y, [0.0])[0], n)
@@ -241,7 +249,7 @@ def test_trivial_multiplier_is_one(model_068):
     assert floquet_multipliers(br.hb, br.points[-1].y).trivial_error > 1e-5
 
 
-def test_harmonic_convergence_is_monotone(model_068):
+def test_harmonic_convergence_is_monotone(model_068, vk_branch_d0):
     """The error of the whole orbit (all displacement harmonics, relative to the oscillation) against a
     reference with many harmonics falls monotonically with H: exponentially for d = 0 (smooth cubic; the
     symmetric orbit has odd harmonics only, so H = 2k-1 and 2k give the same orbit and the test takes odd
@@ -249,8 +257,11 @@ def test_harmonic_convergence_is_monotone(model_068):
     1.2e-5 at H = 15, 2.9e-7 at H = 40).  Strictly monotone down to 1e-11 is the test."""
 
     def errors(d, plate, U, Hs, Href, first=0, last=10**9):
-        p = wing_problem(model_068, d, plate)
-        br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=120)
+        if (d, plate) == (0.0, True):
+            br = vk_branch_d0[1]
+        else:
+            p = wing_problem(model_068, d, plate)
+            br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=120)
         y15 = _orbit_on(br, U, first, last)
         hr, yr = _solve_at(br, U, Href, y15)
         ref = hr.xi(yr) / hr.s
