@@ -47,14 +47,16 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 _TEMP_CACHE = None
 
 
-#: CPU seconds of the test files that cost most, measured in one process (``-n 0``, empty caches, each file's
-#: first compile of a kernel included): the files are handed to the workers in this order, dearest first, so no
-#: long file starts last and leaves the other cores idle at the end (the rest follow in collection order)
+#: CPU seconds of the test files that cost most, measured in one process (``-n 0``, an empty model cache, the
+#: kernels already in numba's cache as the warm-up below leaves them; a file pays for the models it builds first):
+#: the files are handed to the workers in this order, dearest first, so no long file starts last and leaves the
+#: other cores idle at the end (the rest follow in collection order)
 FILE_COST_S = {
-    "test_branches.py": 131, "test_reproduce.py": 119, "test_robustness.py": 67, "test_flutter.py": 36,
-    "test_sweep.py": 27, "test_large_deflection.py": 26, "test_clearance.py": 25, "test_clearance_dask.py": 22,
-    "test_cli.py": 20, "test_aero.py": 19, "test_planform.py": 18, "test_library.py": 16, "test_nonlinear.py": 15,
-    "test_branches_seeded.py": 14, "test_structure.py": 13, "test_trust_files.py": 10,
+    "test_reproduce.py": 113, "test_branches.py": 99, "test_robustness.py": 56, "test_flutter.py": 28,
+    "test_large_deflection.py": 22, "test_sweep.py": 21, "test_nonlinear.py": 18, "test_report_case.py": 16,
+    "test_structure.py": 16, "test_planform.py": 14, "test_branches_seeded.py": 14, "test_clearance_dask.py": 13,
+    "test_isola.py": 12, "test_trust_files.py": 12, "test_aero.py": 11, "test_branches_stores.py": 10,
+    "test_clearance.py": 9, "test_nastran_lco.py": 8, "test_library.py": 8,
 }
 
 #: the plate theories whose kernel specialisations ``_warm_kernels.py`` compiles before the workers start, in two
