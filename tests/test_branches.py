@@ -167,9 +167,9 @@ def section_branch():
 
 @pytest.fixture(scope="module")
 def vk_branch_d0(model_068):
-    """The von Kármán branch at y_s/c = 0.68, d = 0 (H = 15, 120 points from the onset over 18–34 m/s), continued
-    once for the tests that read it (the continuation does not look ahead: its first 30 points are those of a
-    30-point run)."""
+    """The von Kármán branch at y_s/c = 0.68, d = 0 (H = 15, from the onset to 34 m/s: 50 points, at most 120),
+    continued once for the tests that read it (the continuation does not look ahead: its first 30 points are
+    those of a 30-point run, bit for bit)."""
     p = wing_problem(model_068, 0.0, True)
     return p, continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=120)
 
