@@ -52,7 +52,7 @@ _TEMP_CACHE = None
 #: the files are handed to the workers in this order, dearest first, so no long file starts last and leaves the
 #: other cores idle at the end (the rest follow in collection order)
 FILE_COST_S = {
-    "test_reproduce.py": 113, "test_branches.py": 99, "test_robustness.py": 56, "test_flutter.py": 28,
+    "test_reproduce.py": 108, "test_branches.py": 99, "test_robustness.py": 56, "test_flutter.py": 28,
     "test_large_deflection.py": 22, "test_sweep.py": 21, "test_nonlinear.py": 18, "test_report_case.py": 16,
     "test_structure.py": 16, "test_planform.py": 14, "test_branches_seeded.py": 14, "test_clearance_dask.py": 13,
     "test_isola.py": 12, "test_trust_files.py": 12, "test_aero.py": 11, "test_branches_stores.py": 10,

@@ -13,7 +13,7 @@ from wingstore.io.results import missing_metadata
 from wingstore import paper
 from wingstore.reproduce import Plan, reproduce
 
-TINY = Plan(spans_linear=2, sweep=Sweep(speed_ratios=(0.5, 0.9, 1.1, 1.3), gap_ratios=(0.0, 0.5, 1.0), duration=2.0,
+TINY = Plan(spans_linear=4, sweep=Sweep(speed_ratios=(0.5, 0.9, 1.1, 1.3), gap_ratios=(0.0, 0.5, 1.0), duration=2.0,
                                          batch_size=500),
             history_duration=2.0, beta0_points=4, beta0_duration=2.0, vg_speeds=8, resolves_grids=False, label="tiny",
             branch_harmonics=4, branch_stability_every=10, branch_max_points=30, branch_cases=((0.68, 0.5),),
