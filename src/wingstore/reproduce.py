@@ -127,7 +127,7 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         t = time.perf_counter()
         ds[f"histories{sfx}"] = histories_study(cfgs[m], uf[m], p.history_duration, progress, lyapunov=m == "paper")
         ds[f"rest_angles{sfx}"] = rest_angle_study(cfgs[m], uf[m], p.history_duration)
-        ds[f"experiment{sfx}"] = experiment_spectrum_study(cfgs[m], progress)
+        ds[f"experiment{sfx}"] = experiment_spectrum_study(cfgs[m], progress, p.experiment_ensemble)
         ds[f"beta0{sfx}"] = beta0_study(cfgs[m], p.beta0_points, p.beta0_duration, progress)
         timings[f"histories_{m}_s"] = time.perf_counter() - t
 

@@ -329,6 +329,12 @@ def fig_accel_rms(dsets, gaps, with_pitch: bool):
 DIAGRAM_MODELS = (("", "paper method"), ("_converged", "converged"), ("_large_deflection", "large-deflection"))
 
 
+def _harmonics(ds: dict, span) -> str:
+    """The harmonics H of the paper model's diagrams at ``span`` (from their datasets), as text."""
+    hs = sorted({int(b.attrs["harmonics"]) for (s, _), b in ds["branches"].items() if abs(s - span) < 1e-9})
+    return "/".join(str(h) for h in hs)
+
+
 def fig_branches(ds: dict, span):
     """Beyond the paper: the bifurcation diagrams at one store span for d = 0, 0.5, 1.0, one row per model — LCO
     branches (harmonic balance, Hopf-started and seeded from marched attractors) with their stability (solid:
@@ -501,7 +507,11 @@ def make_figures(ds: dict, out_dir, pdf: bool = True) -> list[dict]:
                           "converged, large-deflection) — LCO branches by harmonic balance, started at the rest "
                           "states' onsets and seeded from every periodic attractor of a march (I.C.1-3), with their "
                           "Floquet stability (solid blue: stable, dashed red: unstable), folds (x), bifurcations "
-                          "(triangles), the marched sweep's points (I.C.1-3) and the seeding march's records (+)."))
+                          "(triangles), the marched sweep's points (I.C.1-3) and the seeding march's records (+). "
+                          f"Stability by Hill's method at the diagram's H = {_harmonics(ds, span)} harmonics; points "
+                          "within the marginal band and the marched orbits are re-checked with more harmonics, the "
+                          "other points are not, and at this H a stable orbit can read unstable "
+                          "(docs/validation.md, marginal multipliers): the marched points are the attractors."))
     if "basins" in ds:
         specs.append(("basins_068", lambda: fig_basins(ds["basins"]),
                       "Beyond the paper: basins of attraction at y_s/c = 0.68, 26 m/s, d = 0.5 (paper method; where "

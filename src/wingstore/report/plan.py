@@ -50,6 +50,8 @@ class Plan:
     beta0_tol: float = 0.01  #: [deg]: the beta(0) threshold bisected by marching to this
     #: the paper's truncations of the static study (in-plane modes mxy; 200 is the paper model's)
     static_mxy: tuple = (50, 200, 800)
+    #: (key, value) pairs replacing entries of ``report.studies.EXPERIMENT_ENSEMBLE`` (none: the report's ensemble)
+    experiment_ensemble: tuple = ()
     #: the readings table of the paper's in-plane expansion (``report.readings``; the full run only)
     inplane_readings: bool = False
 

@@ -231,7 +231,7 @@ def _accel_frequency(hist) -> np.ndarray:
 EXPERIMENT_ENSEMBLE = {"members": 8, "duration": 40.0, "transient": 10.0, "segment": 8.0, "spread": 1e-9}
 
 
-def experiment_spectrum_study(cfg: ModelConfig, progress: bool = False):
+def experiment_spectrum_study(cfg: ModelConfig, progress: bool = False, ensemble=()):
     """The acceleration spectrum at the experiment's LCO point (y_s/c = 0.68, 26.3 m/s, d = 0.5, I.C.2) as an
     ensemble statistic.
 
@@ -244,6 +244,9 @@ def experiment_spectrum_study(cfg: ModelConfig, progress: bool = False):
     to show the spread).  Measured: two ensembles with different perturbations (1e-9, 3e-9) give mean-spectrum
     peaks 7.26 / 7.47 Hz (paper's model) and 7.40 / 7.47 Hz (converged), centroids 8.67 / 8.69 and 9.13 / 9.19 Hz;
     every member is chaotic (λ = 5–6.6 ± 0.2–0.6 s⁻¹).  The same ensemble is marched in the quick and the full run.
+
+    ``ensemble``: (key, value) pairs replacing entries of :data:`EXPERIMENT_ENSEMBLE` (the tests' small plan marches
+    fewer, shorter members); the values used are the Dataset's attributes.
     """
     from scipy.signal import welch
 
@@ -251,10 +254,13 @@ def experiment_spectrum_study(cfg: ModelConfig, progress: bool = False):
     from ..analysis.simulate import simulate
     from ..config import Case
 
-    e, x = EXPERIMENT_ENSEMBLE, paper.EXPERIMENT_LCO
+    e, x = EXPERIMENT_ENSEMBLE | dict(ensemble), paper.EXPERIMENT_LCO
+    unknown = set(e) - set(EXPERIMENT_ENSEMBLE)
+    if unknown:
+        raise ValueError(f"ensemble: unknown keys {sorted(unknown)} (known: {sorted(EXPERIMENT_ENSEMBLE)})")
     ic = InitialCondition.paper(2)
     cases = [Case(store_span=0.68, speed=x["speed_m_s"], gap_ratio=x["gap_ratio"],
-                  ic=replace(ic, beta_deg=ic.beta_deg * (1.0 + k * e["spread"]))) for k in range(e["members"])]
+                  ic=replace(ic, beta_deg=ic.beta_deg * (1.0 + k * e["spread"]))) for k in range(int(e["members"]))]
     with _bar(100, f"experiment ensemble ({cfg.model_name})", progress) as bar:
         hist = simulate(cases, config=cfg, duration=e["duration"], progress=_progress(bar), lyapunov=True)
     met = lco_metrics(hist)

@@ -9,7 +9,6 @@ from .. import paper
 from ..config import ModelConfig
 from ..io.results import provenance, table_dataset
 from .plan import COLUMNS, MODEL_NAMES, Plan
-from .studies import EXPERIMENT_ENSEMBLE
 
 
 #: U/Uf: how far a switch bisected by marching (a row fixed by "bisection (march)") moves with the arithmetic's
@@ -195,11 +194,11 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
                 f"(+/- {np.nanmedian(err):.2f}) 1/s")
 
     add(f"dominant acceleration frequency at {exp['speed_m_s']} m/s, d = {exp['gap_ratio']} (I.C.2; peak of the "
-        f"mean spectrum of an ensemble of {EXPERIMENT_ENSEMBLE['members']} runs)",
+        f"mean spectrum of an ensemble of {ens['paper'].attrs['members']:g} runs)",
         exp["theory_hz"], {m: round(float(ens[m].attrs["peak_hz"]), 2) for m in MODEL_NAMES}, "Hz",
         f"the paper's theory; the experiment measured {exp['measured_hz']} Hz. The response is chaotic, so one "
         "record's dominant line moves with rounding: the row is an ensemble statistic (β(0) perturbed by 1e-9, "
-        f"{EXPERIMENT_ENSEMBLE['duration']:g} s each, Welch after {EXPERIMENT_ENSEMBLE['transient']:g} s). "
+        f"{ens['paper'].attrs['duration']:g} s each, Welch after {ens['paper'].attrs['transient']:g} s). "
         + "; ".join(ens_note(m) for m in MODEL_NAMES))
     from ..analysis.lco import jump
 
