@@ -95,7 +95,7 @@ def dop853(sysm):
 def test_stable_branch_point_equals_the_dop853_march(branch, dop853):
     """At H = 7 the branch point at 320 m/s (Floquet: stable) against SciPy's DOP853 on the continuous equations
     (``SpringSystem.simulate``, rtol 1e-8), 12 s from the spring deflected 3 gaps: within 1 % in amplitude and
-    frequency (the issue's; measured −3.6e-3 and −4.5e-4 against this 12 s record, which is still settling: 30 s give
+    frequency (the required accuracy; measured −3.6e-3 and −4.5e-4 against this 12 s record, which is still settling: 30 s give
     2.5682 δ, 3.10969 Hz, and the branch point is 2.5691 δ, 3.10894 Hz, +4e-4 / −2.4e-4: the map's O((ωΔt)²))."""
     br, _ = branch[7]
     o = br.hb.outputs(br.at_speed(SPEED))
@@ -151,7 +151,7 @@ def test_batched_march_is_the_reference_midpoint_step(sysm):
 
 def test_march_against_dop853_and_its_time_step_convergence(sysm, dop853):
     """The batched march at 320 m/s from 3 gaps, 12 s, against DOP853 (as above): amplitude and frequency within
-    1 % (the issue's; measured +3e-4, −2.4e-4), and halving Δt moves the amplitude by less than 1e-3 and toward the
+    1 % (the required accuracy; measured +3e-4, −2.4e-4), and halving Δt moves the amplitude by less than 1e-3 and toward the
     DOP853 value (the scheme's second order: +7e-5, −6e-5 with Δt/2)."""
     eta0, mr = dop853
     dt = studies.time_step(sysm)

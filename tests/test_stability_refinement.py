@@ -14,7 +14,7 @@ import pytest
 
 from test_branches import _growth, _orbit_on, _solve_at, section_problem
 from wingstore.analysis.branches import GROWTH_TOL, Branch, HarmonicBalance, branches_dataset, trace_branches
-from wingstore.analysis.branches.stability import AGREE, MARGINAL_BAND, analyse_branch, refined_floquet
+from wingstore.analysis.branches.stability import AGREE, MARGINAL_BAND, _marginal_growth, analyse_branch, refined_floquet
 from wingstore.analysis.floquet import floquet_multipliers, resize
 
 
@@ -104,7 +104,9 @@ def test_dataset_records_the_harmonics_of_each_verdict(coarse):
             assert (H[done] == 3).all() and not ds.stability_refined.values[0, :n].any()
             assert unstable_window == 0
             continue
-        g3 = np.array([floquet_multipliers(br.hb, br.points[j].y).max_growth() for j in np.flatnonzero(done)])
+        # the growth that decides: the non-trivial multipliers off the unit circle (the onset's own ρ = 1 at zero
+        # amplitude, a free rotation's pair, are neutral at every H: stability.NEUTRAL)
+        g3 = np.array([_marginal_growth(floquet_multipliers(br.hb, br.points[j].y)) for j in np.flatnonzero(done)])
         inside = np.abs(g3) <= MARGINAL_BAND * GROWTH_TOL
         assert (ds.stability_refined.values[0, :n][done] == inside).all()
         assert (H[done][inside] > 3).all() and (H[done][~inside] == 3).all()

@@ -167,7 +167,7 @@ class FloquetResult:
     #: H of the harmonic balance whose orbit gave these multipliers (that of the caller's balance unless re-solved
     #: with more harmonics, ``wingstore.analysis.branches.stability.refined_floquet``)
     balance_harmonics: int = 0
-    #: (H, largest non-trivial growth [1/s]) of each balance tried, the caller's first; one entry: not refined
+    #: (H, largest growth [1/s] of the non-trivial multipliers off the unit circle) of each balance tried, the caller's first; one entry: not refined
     levels: tuple = ()
     #: two successive levels agreed (always True when not refined)
     converged: bool = True

@@ -40,7 +40,10 @@ and go with H (1.10 Uf: -0.080 at H = 8, +0.090 at 13, -0.080 at 18 and 23), hen
 the agreement of two successive levels.  Branch points are not refined outside the
 band (50 of the 70 analysed points of that diagram are unstable: checking them all
 would cost several times the diagram), so an unstable reading of a branch point
-at H = 8 far from the band is the truncation's verdict, unchecked.
+at H = 8 far from the band is the truncation's verdict, unchecked.  The growth that decides is that of the
+non-trivial multipliers off the unit circle (:data:`NEUTRAL`): a structurally neutral one — the pair of a free
+rotation (a massless store's pitch held by nothing), the onset's own ρ = 1 at zero amplitude — sits on the circle
+at every H and would otherwise send every such point through the refinement.
 """
 
 from __future__ import annotations
@@ -108,7 +111,7 @@ def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = 
         ``converged``.
     """
     fr = floquet_multipliers(hb, y, harmonics) if fr is None else fr
-    g = fr.max_growth()
+    g = _marginal_growth(fr)
     hist = [(hb.H, g)]
     if not (abs(g) <= band * growth_tol or (attractor and g > -band * growth_tol)):
         return replace(fr, levels=tuple(hist))
@@ -124,7 +127,7 @@ def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = 
         if not ok:
             break
         f2 = floquet_multipliers(h2, y2, Hs + j * step)
-        g2 = f2.max_growth()
+        g2 = _marginal_growth(f2)
         hist.append((h2.H, g2))
         best = f2
         if abs(g2 - prev) <= agree * growth_tol:
@@ -132,6 +135,20 @@ def refined_floquet(hb: HarmonicBalance, y: np.ndarray, harmonics: int | None = 
             break
         prev = g2
     return replace(best, levels=tuple(hist), converged=conv)
+
+
+#: per period: a non-trivial multiplier with |ln|ρ|| below this is structurally neutral (a free rotation's pair, as a
+#: massless store's pitch held by nothing; a symmetry), on the unit circle at every H, not a truncation artefact
+NEUTRAL = 1e-8
+
+
+def _marginal_growth(fr) -> float:
+    """The largest Floquet growth [1/s] among the non-trivial multipliers that are not structurally neutral
+    (:data:`NEUTRAL`): what decides whether a point is marginal.  -inf when every one is neutral."""
+    rho = fr.nontrivial()
+    keep = np.abs(np.log(np.abs(rho))) > NEUTRAL
+    ex = np.delete(fr.exponent.real, fr.trivial)
+    return float(ex[keep].max()) if keep.any() else -np.inf
 
 
 def _period(hb: HarmonicBalance, p: BranchPoint) -> float:
