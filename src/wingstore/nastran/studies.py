@@ -75,7 +75,7 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     """
     import time
 
-    from ..analysis.branches import branches_dataset, trace_branches
+    from ..analysis.branches.dataset import branches_dataset, clip_to_range, trace_branches
 
     t0 = time.perf_counter()
     try:
@@ -97,14 +97,7 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
         new, orbits, bands = seeded_branches(problem, runs, int(harmonics), (lo, hi), known=branches,
                                              stability=stability, **continuation)
         branches = branches + new
-    for br in branches:  # the points inside the range asked for
-        def inside(y, hb=br.hb):
-            return lo <= hb.speed(y) <= hi
-
-        br.points = [p for p in br.points if inside(p.y)]
-        br.folds = [f for f in br.folds if inside(f.y)]
-        br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
-        br.grazing = [g for g in br.grazing if inside(g["point"].y)]
+    clip_to_range(branches, lo, hi)  # the points inside the range asked for
     ds = branches_dataset(problem, branches, onsets)
     if orbits is not None:
         from ..analysis.branches.seeded import add_march

@@ -14,7 +14,7 @@ from .seeded import add_march, march_to_dict, seeded_branches, wing_lyapunov
 from .seeding import march_wing
 from .stability import _period, analyse_branch
 
-__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "MAX_HARMONICS"]
+__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "clip_to_range", "MAX_HARMONICS"]
 
 
 def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: int = 15, *,
@@ -91,6 +91,19 @@ def _store_vars(problem: BranchProblem) -> dict:
 
 def _attrs(units, long_name, **extra):
     return dict(units=units, long_name=long_name, **extra)
+
+
+def clip_to_range(branches, lo: float, hi: float) -> None:
+    """Keep, in place, each branch's points, folds, bifurcations and grazings whose speed lies in [lo, hi] [m/s]
+    (the range asked for: a branch traced from an onset outside it, or seeded, runs past it)."""
+    for br in branches:
+        def inside(y, hb=br.hb):
+            return lo <= hb.speed(y) <= hi
+
+        br.points = [p for p in br.points if inside(p.y)]
+        br.folds = [f for f in br.folds if inside(f.y)]
+        br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
+        br.grazing = [g for g in br.grazing if inside(g["point"].y)]
 
 
 def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34.0), harmonics: int = 15, *,
@@ -197,14 +210,7 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
                                              stability_every=stability_every, growth_tol=growth_tol, locate=locate,
                                              lyapunov=lyap, **continuation)
         branches = branches + new
-    for br in branches:  # the points inside the range asked for
-        def inside(y, hb=br.hb):
-            return lo <= hb.speed(y) <= hi
-
-        br.points = [p for p in br.points if inside(p.y)]
-        br.folds = [f for f in br.folds if inside(f.y)]
-        br.bifurcations = [b for b in br.bifurcations if inside(b["point"].y)]
-        br.grazing = [g for g in br.grazing if inside(g["point"].y)]
+    clip_to_range(branches, lo, hi)
     ds = branches_dataset(problem, branches, onsets, growth_tol=growth_tol, n_multipliers=n_multipliers,
                           keep_harmonics=keep_harmonics)
     ds.attrs.update(speed_min_m_s=lo, speed_max_m_s=hi)
