@@ -30,8 +30,6 @@ of the three, so that ``wingstore.nastran.studies`` is the one place to import t
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from ..config import ConfigError
@@ -75,17 +73,13 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     """
     import time
 
-    from ..analysis.branches.dataset import branches_dataset, clip_to_range, trace_branches
+    from ..analysis.branches.dataset import (MAX_HARMONICS, branches_dataset, check_speed_range, clip_to_range,
+                                             trace_branches)
 
     t0 = time.perf_counter()
-    try:
-        lo, hi = (float(v) for v in speed_range)
-    except (TypeError, ValueError):
-        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
-    if not (isinstance(harmonics, (int, np.integer)) and 1 <= int(harmonics) <= 60):
-        raise ConfigError(f"harmonics: an integer in [1, 60] (got {harmonics!r})")
+    lo, hi = check_speed_range(speed_range)
+    if not (isinstance(harmonics, (int, np.integer)) and 1 <= int(harmonics) <= MAX_HARMONICS):
+        raise ConfigError(f"harmonics: an integer in [1, {MAX_HARMONICS}] (got {harmonics!r})")
     problem = aircraft_problem(sysm, gap, dt=dt, density=density, flutter_speeds=np.linspace(lo, 2 * hi, 81))
     branches, onsets = trace_branches(problem, (lo, hi), int(harmonics), starts=tuple(starts), stability=stability,
                                       onset_range=(lo, hi), **continuation)

@@ -91,6 +91,7 @@ def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, ga
     import time
 
     from .freeplay import spring_system
+    from ..analysis.branches.dataset import MAX_HARMONICS, check_speed_range
     from .studies import basins, branches_hb, clearance, sweep
     from .aircraft_map import _check_positive, time_step
 
@@ -108,11 +109,10 @@ def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, ga
     if study in ("harmonic-balance", "sweep"):
         if speed_range is None:
             raise ConfigError(f"speed_range: {study} needs LO HI [m/s]")
-        lo, hi = (float(v) for v in speed_range)
-        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-            raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
-    if study == "harmonic-balance" and not (isinstance(harmonics, (int, np.integer)) and 1 <= harmonics <= 60):
-        raise ConfigError(f"harmonics: an integer in [1, 60] (got {harmonics!r})")
+        lo, hi = check_speed_range(speed_range)
+    if study == "harmonic-balance" and not (isinstance(harmonics, (int, np.integer))
+                                            and 1 <= harmonics <= MAX_HARMONICS):
+        raise ConfigError(f"harmonics: an integer in [1, {MAX_HARMONICS}] (got {harmonics!r})")
     if study == "sweep" and not (isinstance(n_speeds, (int, np.integer)) and n_speeds >= 1):
         raise ConfigError(f"n_speeds: a positive integer (got {n_speeds!r})")
     if study == "basins":

@@ -14,7 +14,7 @@ from .seeded import add_march, march_to_dict, seeded_branches, wing_lyapunov
 from .seeding import march_wing
 from .stability import _period, analyse_branch
 
-__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "clip_to_range", "MAX_HARMONICS"]
+__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "check_speed_range", "clip_to_range", "MAX_HARMONICS"]
 
 
 def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: int = 15, *,
@@ -93,6 +93,20 @@ def _attrs(units, long_name, **extra):
     return dict(units=units, long_name=long_name, **extra)
 
 
+def check_speed_range(speed_range) -> tuple[float, float]:
+    """(lo, hi) [m/s] of a speed range given as two numbers, 0 < lo < hi, or a one-line ``ConfigError`` naming
+    ``speed_range``."""
+    from ...config import ConfigError
+
+    try:
+        lo, hi = (float(v) for v in speed_range)
+    except (TypeError, ValueError):
+        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
+    return lo, hi
+
+
 def clip_to_range(branches, lo: float, hi: float) -> None:
     """Keep, in place, each branch's points, folds, bifurcations and grazings whose speed lies in [lo, hi] [m/s]
     (the range asked for: a branch traced from an onset outside it, or seeded, runs past it)."""
@@ -165,19 +179,14 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     (``wingstore.analysis.lco.validity``: tip deflection and store pitch within the theories' ranges).
     :func:`branches_to_dict` gives the CLI's view.
     """
-    from ...config import ConfigError, Freeplay
+    from ...config import Freeplay
     from ...config.compat import plate_law_tolerance
 
     t0 = time.perf_counter()
     _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics, plate_nonlinearity, starts,
                             stability, stability_harmonics, stability_every, growth_tol, locate, n_multipliers,
                             keep_harmonics)
-    try:
-        lo, hi = (float(v) for v in speed_range)
-    except (TypeError, ValueError):
-        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
+    lo, hi = check_speed_range(speed_range)
     model = None
     if isinstance(model_or_problem, BranchProblem):
         problem = model_or_problem
