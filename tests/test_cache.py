@@ -67,3 +67,61 @@ def test_corrupt_entry_is_rebuilt(tmp_path, monkeypatch):
     t = time.perf_counter()
     assert cache.load("missing") is None
     assert time.perf_counter() - t < 0.1
+
+
+_RACE = """
+import os, sys, time
+import numpy as np
+from wingstore import cache
+from wingstore.structure.vonkarman import CubicPlateForce
+
+here, me = sys.argv[1], sys.argv[2]
+open(os.path.join(here, "ready-" + me), "w").close()
+while sum(n.startswith("ready-") for n in os.listdir(here)) < 2:  # both processes at the call together
+    time.sleep(0.01)
+
+def build():
+    with open(os.path.join(here, "builds"), "a") as f:
+        f.write(me + "\\n")
+    time.sleep(0.5)  # long enough for the other process to ask for the same entry meanwhile
+    P = np.arange(18.0).reshape(2, 3, 3)
+    return CubicPlateForce(factor=P + P.transpose(0, 2, 1), condensation="exact", in_plane_modes=None)
+
+print(cache.load_or_build("race", CubicPlateForce, build).factor.sum())
+"""
+
+
+def test_two_processes_build_an_entry_once(tmp_path):
+    """Two processes that need the same missing entry at the same moment: one builds it, the other waits for it
+    and loads what the first stored (without the lock both would build: each reaches the call before the other's
+    0.5 s build ends)."""
+    env = {**os.environ, "WINGSTORE_CACHE_DIR": str(tmp_path / "cache"), "WINGSTORE_CACHE": "on"}
+    procs = [subprocess.Popen([sys.executable, "-c", _RACE, str(tmp_path), str(i)], env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for i in range(2)]
+    outs = [p.communicate(timeout=120) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1] for o in outs]
+    assert len((tmp_path / "builds").read_text().split()) == 1
+    assert outs[0][0] == outs[1][0] == f"{2 * np.arange(18.0).sum()}\n"
+
+
+def test_a_linked_build_lock_is_not_followed(tmp_path, monkeypatch, caplog):
+    """A lock file planted as a link is not opened through it: the entry is built without the lock, the link's
+    target untouched."""
+    import logging
+
+    from wingstore.structure.vonkarman import CubicPlateForce
+
+    d = tmp_path / "cache"
+    d.mkdir(mode=0o700)
+    target = tmp_path / "elsewhere"
+    target.write_text("keep")
+    os.symlink(target, d / ".linked.lock")
+    monkeypatch.setenv("WINGSTORE_CACHE_DIR", str(d))
+    monkeypatch.setenv("WINGSTORE_CACHE", "on")
+    P = np.ones((1, 2, 2))
+    with caplog.at_level(logging.WARNING, logger="wingstore.cache"):
+        f = cache.load_or_build("linked", CubicPlateForce,
+                                lambda: CubicPlateForce(factor=P, condensation="exact", in_plane_modes=None))
+    assert f.factor.sum() == 4.0 and target.read_text() == "keep"
+    assert "no build lock" in caplog.text
+    assert cache.load("linked", CubicPlateForce) is not None

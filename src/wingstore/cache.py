@@ -29,12 +29,18 @@ whatever the umask) and entries are written 0600 through
 :func:`wingstore.io.files.atomic_write` (whole or not at all, never through a link).
 A directory owned by someone else is not used.
 
+One build per entry.  :func:`load_or_build` builds a missing entry under an exclusive lock of its own
+(``.KEY.lock`` in the cache directory, ``flock``, released when the process ends however it ends), so processes
+that need the same entry at the same time — the workers of a report or a test run, two commands started
+together — build it once: the others wait and load it.
+
 Location: ``$WINGSTORE_CACHE_DIR``, else ``$XDG_CACHE_HOME/wingstore``, else
 ``~/.cache/wingstore``.  ``WINGSTORE_CACHE=off`` disables it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import hashlib
@@ -46,6 +52,11 @@ import math
 import os
 import stat
 import zipfile
+
+try:
+    import fcntl
+except ImportError:  # not POSIX: builds are not serialised between processes
+    fcntl = None
 from functools import cached_property
 from pathlib import Path
 
@@ -55,7 +66,7 @@ from .io.files import OutputError, atomic_write, clean_debris
 
 log = logging.getLogger(__name__)
 
-__all__ = ["cache_dir", "cache_key", "load", "store", "enabled", "encode", "decode", "array_digest", "CLASSES",
+__all__ = ["cache_dir", "cache_key", "load", "store", "load_or_build", "enabled", "encode", "decode", "array_digest", "CLASSES",
            "CacheEntryError"]
 
 FORMAT = "wingstore-cache"
@@ -519,3 +530,49 @@ def store(key: str, obj) -> None:
         atomic_write(d / f"{key}{SUFFIX}", data, what="model cache", mode=0o600)
     except OutputError as exc:  # a read-only or full disk must not stop the run
         log.warning("could not write the model cache (%s)", exc)
+
+
+@contextlib.contextmanager
+def _build_lock(key: str):
+    """Hold the exclusive lock of entry ``key`` (nothing held when the cache is off or cannot hold a lock)."""
+    d = _private_dir(create=True) if enabled() and fcntl is not None else None
+    fd = None
+    if d is not None:
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        try:
+            fd = os.open(d / f".{key}.lock", flags, 0o600)
+            st = os.fstat(fd)
+            if not stat.S_ISREG(st.st_mode) or (hasattr(os, "getuid") and st.st_uid != os.getuid()):
+                raise OSError("not a regular file of this user")
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                log.info("waiting for another process building cache entry %s", key)
+                fcntl.flock(fd, fcntl.LOCK_EX)
+        except OSError as exc:
+            log.warning("model cache: no build lock for %s (%s); building without it", key, exc)
+            if fd is not None:
+                os.close(fd)
+            fd = None
+    try:
+        yield
+    finally:
+        if fd is not None:
+            os.close(fd)  # releases the lock
+
+
+def load_or_build(key: str, expected: type, build):
+    """The entry ``key`` (of type ``expected``), else ``build()`` stored under it.
+
+    A missing entry is built under its lock (module docstring): a process that finds another building it waits,
+    then loads what that one stored (or builds it itself, if that one failed or could not store it).
+    """
+    obj = load(key, expected)
+    if obj is not None:
+        return obj
+    with _build_lock(key):
+        obj = load(key, expected)  # built meanwhile by the process that held the lock
+        if obj is None:
+            obj = build()
+            store(key, obj)
+    return obj

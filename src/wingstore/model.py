@@ -80,13 +80,7 @@ def _wing_key_of(planform, plate, lattice) -> ModelConfig:
 
 @lru_cache(maxsize=8)
 def _build_wing(key: ModelConfig) -> WingModel:
-    digest = cache.cache_key("wing", key)
-    wing = cache.load(digest, WingModel)
-    if wing is not None:
-        return wing
-    wing = _assemble_wing(key)
-    cache.store(digest, wing)
-    return wing
+    return cache.load_or_build(cache.cache_key("wing", key), WingModel, lambda: _assemble_wing(key))
 
 
 def _assemble_wing(key: ModelConfig) -> WingModel:
@@ -166,14 +160,15 @@ def plate_force(wing: WingModel, plate: Plate) -> CubicPlateForce:
     digest = cache.cache_key("von-karman", {"wing": wing.config, "condensation": plate.condensation,
                                             "in_plane_modes": plate.in_plane_modes,
                                             "inplane_basis": plate.inplane_basis})
-    f = cache.load(digest, CubicPlateForce)
-    if f is None:
+
+    def build():
         t = time.perf_counter()
         with one_blas_thread():
             f = von_karman_force(wing.modes, plate)
         log.info("von Kármán condensation (%s) in %.2f s", f.condensation, time.perf_counter() - t)
-        cache.store(digest, f)
-    return f
+        return f
+
+    return cache.load_or_build(digest, CubicPlateForce, build)
 
 
 @lru_cache(maxsize=4)
@@ -184,14 +179,15 @@ def large_deflection(wing: WingModel):
     from .structure.large_deflection import LargeDeflectionROM, large_deflection_model
 
     digest = cache.cache_key("large-deflection", {"wing": wing.config})
-    rom = cache.load(digest, LargeDeflectionROM)
-    if rom is None:
+
+    def build():
         t = time.perf_counter()
         with one_blas_thread():
             rom = large_deflection_model(wing.modes)
         log.info("large-deflection plate model in %.2f s", time.perf_counter() - t)
-        cache.store(digest, rom)
-    return rom
+        return rom
+
+    return cache.load_or_build(digest, LargeDeflectionROM, build)
 
 
 @lru_cache(maxsize=32)
