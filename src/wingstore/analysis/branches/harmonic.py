@@ -401,7 +401,7 @@ class HarmonicBalance:
             out.update({f"beta_rms_{name}_deg": rms(b), f"beta_mean_{name}_deg": float(b[0].real),
                         f"beta_peak_{name}_deg": float(np.abs((E @ b).real).max())})
         if p.spring is not None:
-            _, theta = self.transfer(om, self.speed(y))
+            theta = om * p.time_step(self.speed(y))  # θ = ωΔt, as in transfer (no map built for it)
             c = np.cos(0.5 * self.k * theta)
             names = p.spring_names
             for j, sp in enumerate(p.springs):

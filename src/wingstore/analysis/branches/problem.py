@@ -110,6 +110,7 @@ class BranchProblem:
     flutter_frequency_hz: float | None = None
     attrs: dict = field(default_factory=dict)
     _cache: dict = field(default_factory=dict, repr=False)
+    _dts: dict = field(default_factory=dict, repr=False)
 
     def system(self, speed: float) -> LinearSystem:
         """The linear map at ``speed`` [m/s] (``system_at``, memoised per speed)."""
@@ -119,7 +120,16 @@ class BranchProblem:
             if len(self._cache) > 256:
                 self._cache.clear()
             s = self._cache[key] = self.system_at(key)
+            if len(self._dts) > 100_000:
+                self._dts.clear()
+            self._dts[key] = s.dt
         return s
+
+    def time_step(self, speed: float) -> float:
+        """Δt [s] of the linear map at ``speed`` [m/s]: remembered for every speed whose map was built (a branch's
+        points, once their maps have left the memo of :meth:`system`, need no rebuild for it)."""
+        dt = self._dts.get(float(speed))
+        return self.system(speed).dt if dt is None else dt
 
     def __post_init__(self):
         if self.other_springs and self.spring is None:
