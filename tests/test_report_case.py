@@ -10,13 +10,15 @@ SMALL = "[plate]\nmesh_divisions = 8\nn_modes = 4\nin_plane_modes = 20\n[lattice
 
 def test_report_of_a_two_store_wing(tmp_path):
     """Small sizes, few cases: every figure and table, the bifurcation diagram with both stores' springs (4
-    harmonics, up to 1.05 U_f: its cost, three branches); the tables hold the result objects' numbers."""
+    harmonics, up to 1.05 U_f, at the last gap given: d = 0 here — with the freeplay, d = 0.5, its 18 stability
+    changes cost 33 of the test's 66 CPU-s, and the two-store freeplay branches are checked in
+    test_branches_stores.py); the tables hold the result objects' numbers."""
     from wingstore import WingStore
     from wingstore.report.case import case_report
 
     case = tmp_path / "two.toml"
     case.write_text(SMALL + "[[store]]\nspan_fraction = 0.29\n[[store]]\nspan_fraction = 0.55\nname = \"outer\"\n")
-    rep = case_report(case, tmp_path / "rep", speed_ratios=(0.9, 1.05), gap_ratios=(0.0, 0.5), duration=2.0,
+    rep = case_report(case, tmp_path / "rep", speed_ratios=(0.9, 1.05), gap_ratios=(0.5, 0.0), duration=2.0,
                       stations=2, harmonics=4)
     for f in ("modes.png", "frequencies.csv", "vg.png", "flutter.json", "boundary.png", "boundary.csv",
               "amplitude.png", "lco.csv", "history.png", "bifurcation.png", "index.md"):
