@@ -217,6 +217,12 @@ def test_transition_speed_and_jump_on_a_hopf_branch():
     step = np.where(r >= 1.25, 5.0, 0.05)
     assert jump(r, step) == (1.2, 1.25)
     assert transition_speed(r, np.full(r.size, 0.05)) is None  # no large branch: no Up
+    # records that diverged at the highest speeds (no amplitude: inf, as the report's table passes them) are on the
+    # large branch, which the finite points below them still extrapolate: the same Up
+    a_div = np.where(r >= 1.45, np.inf, a)
+    assert transition_speed(r, a_div) == up
+    assert transition_speed(r, np.where(r >= 1.15, np.inf, 0.05)) == 1.15  # nothing finite to fit: its first speed
+    assert transition_speed(r, np.where(r >= 1.45, np.nan, a)) is None  # an undefined top point is no branch
 
 
 def test_poincare_section_of_a_limit_cycle():

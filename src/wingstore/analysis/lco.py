@@ -327,9 +327,10 @@ def transition_speed(speeds: np.ndarray, amplitude: np.ndarray, large: float = L
     """Up: where the extrapolated supercritical amplitude curve meets A = 0 (section IV.B.1 of the paper).
 
     The supercritical branch is the run of speeds, contiguous up to the highest
-    speed, whose amplitude is at least ``large`` (w_tip rms / h); a straight line
-    through its first ``n_fit`` points is extrapolated to A = 0, and the result is
-    kept between the last speed below the branch and the first on it.
+    speed, whose amplitude is at least ``large`` (w_tip rms / h; ``inf`` for a record
+    that diverged, which is on it but has no amplitude to fit); a straight line
+    through its first ``n_fit`` finite points is extrapolated to A = 0, and the result
+    is kept between the last speed below the branch and the first on it.
     """
     u = np.asarray(speeds, float)
     a = np.asarray(amplitude, float)
@@ -341,9 +342,11 @@ def transition_speed(speeds: np.ndarray, amplitude: np.ndarray, large: float = L
     start = len(big) - 1
     while start > 0 and big[start - 1]:
         start -= 1
-    uu, aa = u[start : start + n_fit], a[start : start + n_fit]
-    if uu.size < 2:
-        return float(uu[0])
+    uu, aa = u[start:], a[start:]
+    fin = np.isfinite(aa)
+    uu, aa = uu[fin][:n_fit], aa[fin][:n_fit]
+    if uu.size < 2 or not fin[0]:
+        return float(u[start])
     slope, icpt = np.polyfit(uu, aa, 1)
     if slope <= 0:
         return float(uu[0])

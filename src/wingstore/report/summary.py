@@ -39,6 +39,8 @@ def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = Non
                 continue
             r = sweep_ds["speed_ratio"].values[sel]
             a = sweep_ds["w_tip_rms_over_h"].values[sel]
+            if "status" in sweep_ds:  # a diverged record has no LCO amplitude, but it left every bound: large
+                a = np.where(sweep_ds["status"].values[sel] == "diverged", np.inf, a)
             u = transition_speed(r, a)
             up[i, j] = np.nan if u is None else u
             jj = jump(r, a)
