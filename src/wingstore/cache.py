@@ -52,11 +52,6 @@ import math
 import os
 import stat
 import zipfile
-
-try:
-    import fcntl
-except ImportError:  # not POSIX: builds are not serialised between processes
-    fcntl = None
 from functools import cached_property
 from pathlib import Path
 
@@ -64,10 +59,15 @@ import numpy as np
 
 from .io.files import OutputError, atomic_write, clean_debris
 
+try:
+    import fcntl
+except ImportError:  # not POSIX: builds are not serialised between processes
+    fcntl = None
+
 log = logging.getLogger(__name__)
 
-__all__ = ["cache_dir", "cache_key", "load", "store", "load_or_build", "enabled", "encode", "decode", "array_digest", "CLASSES",
-           "CacheEntryError"]
+__all__ = ["cache_dir", "cache_key", "load", "store", "load_or_build", "enabled", "encode", "decode", "array_digest",
+           "CLASSES", "CacheEntryError"]
 
 FORMAT = "wingstore-cache"
 FORMAT_VERSION = 1
