@@ -201,7 +201,7 @@ def test_bad_inputs_are_refused_before_any_work(sysm, bah):
                       (lambda: studies.sweep(sysm, [0.0], [GAP]), "speeds: every value must be positive"),
                       (lambda: studies.sweep(sysm, [SPEED], [-GAP]), "gaps: every value must be positive"),
                       (lambda: studies.basins(sysm, SPEED, GAP, [1.0], modes=(1, 1)), "modes: two distinct"),
-                      (lambda: studies.branches_hb(sysm, GAP, (400.0, 300.0)), "speed_range: need 0 < lo < hi"),
+                      (lambda: studies.branches_hb(sysm, GAP, (400.0, 300.0)), "speed_range: needs lo < hi"),
                       (lambda: spring_system(bah, spring=7, modes=MODES), "spring: CELAS 7 is not in the modal file"),
                       (lambda: spring_system(bah, modes=[2, 2], **SPRING), "modes: distinct indices")):
         with pytest.raises(ConfigError, match=msg):

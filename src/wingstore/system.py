@@ -32,7 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from .config import (MAX_GAP_RATIO, MAX_SPEED, MODELS, Case, ConfigError, InitialCondition, Integrator, ModelConfig,
-                     Study, Sweep, check_value)
+                     Study, Sweep, check_speed_range, check_value)
 
 __all__ = ["WingStore"]
 
@@ -305,7 +305,7 @@ class WingStore:
         from .analysis.flutter import flutter_speed
         from .results import Flutter
 
-        lo, hi = _speed_range(speed_range)
+        lo, hi = check_speed_range(speed_range)
         return Flutter(system=self, result=flutter_speed(self.model, (lo, hi), full_lattice=full_lattice),
                        full_lattice=full_lattice)
 
@@ -440,7 +440,7 @@ class WingStore:
         from .analysis.branches import lco_branches
         from .results import Branches
 
-        lo, hi = _speed_range(speed_range)
+        lo, hi = check_speed_range(speed_range)
         gap = self.gap_ratio if gap_ratio is None else gap_ratio
         system = self.replace(gap_ratio=gap)
         integ = self.integrator
@@ -553,11 +553,3 @@ class WingStore:
                              replace=replace, sobol=sobol)
 
 
-def _speed_range(speed_range) -> tuple[float, float]:
-    try:
-        lo, hi = (float(v) for v in speed_range)
-    except (TypeError, ValueError):
-        raise ConfigError(f"speed_range: expected two numbers (U_min, U_max) in m/s (got {speed_range!r})") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-        raise ConfigError(f"speed_range: need finite 0 < U_min < U_max (got {lo:g}, {hi:g})")
-    return lo, hi

@@ -27,7 +27,7 @@ conditions, cases, integrator, sweeps, studies); every public name is importable
 from __future__ import annotations
 
 from . import compat  # noqa: F401 - sets the deprecated paper.initial_condition, paper.INITIAL_CONDITIONS
-from .checks import ConfigError, check_range, check_value, configuration, configuration_class
+from .checks import ConfigError, check_range, check_speed_range, check_value, configuration, configuration_class
 from .modelconfig import MODELS, ModelConfig
 from .parts import (
     CALIBRATED_YOUNGS_MODULUS, INPLANE_BASES, MAX_GAP_RATIO, MAX_IN_PLANE_MODES, MAX_PLATE_MODES,
@@ -44,6 +44,7 @@ __all__ = [
     "ConfigError",
     "check_value",
     "check_range",
+    "check_speed_range",
     "Planform",
     "Plate",
     "Store",

@@ -13,7 +13,7 @@ import dataclasses
 import math
 import numbers
 
-__all__ = ["ConfigError", "check_value", "check_range", "configuration", "configuration_class"]
+__all__ = ["ConfigError", "check_value", "check_range", "check_speed_range", "configuration", "configuration_class"]
 
 #: the configuration dataclasses by class name (:func:`configuration`)
 _CONFIGURATIONS: dict[str, type] = {}
@@ -161,6 +161,14 @@ def check_range(name: str, value, lo=None, hi=None, why: str = "") -> tuple[floa
     a, b = check_value(name, value, "tuple[float, float]", lo, hi, why=why)
     _require(a < b, name, f"needs lo < hi (got {a!r}, {b!r})")
     return a, b
+
+
+def check_speed_range(value) -> tuple[float, float]:
+    """A speed range (U_min, U_max) [m/s]: two finite numbers 0 < U_min < U_max; else a :class:`ConfigError` naming
+    ``speed_range``."""
+    lo, hi = check_range("speed_range", value, 0, None, why=" m/s")
+    _require(lo > 0, "speed_range", f"needs 0 < U_min (got {lo!r})")
+    return lo, hi
 
 
 def _fields_valid(obj) -> None:

@@ -73,8 +73,8 @@ def branches_hb(sysm, gap: float, speed_range, harmonics: int = 9, *, dt: float 
     """
     import time
 
-    from ..analysis.branches.dataset import (MAX_HARMONICS, branches_dataset, check_speed_range, clip_to_range,
-                                             trace_branches)
+    from ..analysis.branches.dataset import MAX_HARMONICS, branches_dataset, clip_to_range, trace_branches
+    from ..config import check_speed_range
 
     t0 = time.perf_counter()
     lo, hi = check_speed_range(speed_range)

@@ -91,7 +91,8 @@ def study_summary(ac, study: str, *, spring=None, grids=None, stiffness=None, ga
     import time
 
     from .freeplay import spring_system
-    from ..analysis.branches.dataset import MAX_HARMONICS, check_speed_range
+    from ..analysis.branches.dataset import MAX_HARMONICS
+    from ..config import check_speed_range
     from .studies import basins, branches_hb, clearance, sweep
     from .aircraft_map import _check_positive, time_step
 

@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
+from ...config.checks import check_speed_range
 from .continuation import continue_branch
 from .onset import onset, pattern_name, side_patterns
 from .problem import GROWTH_TOL, BranchProblem, wing_problem
@@ -14,7 +14,7 @@ from .seeded import add_march, march_to_dict, seeded_branches, wing_lyapunov
 from .seeding import march_wing
 from .stability import _period, analyse_branch
 
-__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "check_speed_range", "clip_to_range", "MAX_HARMONICS"]
+__all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "clip_to_range", "MAX_HARMONICS"]
 
 
 def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: int = 15, *,
@@ -91,20 +91,6 @@ def _store_vars(problem: BranchProblem) -> dict:
 
 def _attrs(units, long_name, **extra):
     return dict(units=units, long_name=long_name, **extra)
-
-
-def check_speed_range(speed_range) -> tuple[float, float]:
-    """(lo, hi) [m/s] of a speed range given as two numbers, 0 < lo < hi, or a one-line ``ConfigError`` naming
-    ``speed_range``."""
-    from ...config import ConfigError
-
-    try:
-        lo, hi = (float(v) for v in speed_range)
-    except (TypeError, ValueError):
-        raise ConfigError(f"speed_range: need two numbers (got {speed_range!r})") from None
-    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
-        raise ConfigError(f"speed_range: need 0 < lo < hi (got {lo:g}, {hi:g})")
-    return lo, hi
 
 
 def clip_to_range(branches, lo: float, hi: float) -> None:
