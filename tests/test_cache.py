@@ -125,3 +125,31 @@ def test_a_linked_build_lock_is_not_followed(tmp_path, monkeypatch, caplog):
     assert f.factor.sum() == 4.0 and target.read_text() == "keep"
     assert "no build lock" in caplog.text
     assert cache.load("linked", CubicPlateForce) is not None
+
+
+def test_an_entry_computes_the_same_bits_wherever_its_arrays_lie():
+    """The paper's wing as the cache gives it, and the same wing encoded with a header of another length (its build
+    time written with more digits: every array at another byte offset in the entry): the flutter speed at
+    y_s/c = 0.29 bit for bit, and so with the cache off (each build is returned as its entry decoded).  When the
+    decoded arrays were views at the entry's offsets, the paper's wing read 18.33024972833229 and 18.33024972833358
+    m/s from two entries that differed only in that length."""
+    from wingstore.analysis.flutter import flutter_speed
+    from wingstore.model import AeroelasticModel, WingModel, build_wing, wing_store_structure
+
+    cfg = ModelConfig().with_store_span(0.29)
+    key = cache.cache_key("wing", _wing_key(cfg))
+
+    def uf(wing):
+        structure = wing_store_structure(wing.modes, cfg.planform, cfg.stores)
+        return flutter_speed(AeroelasticModel(config=cfg, wing=wing, structure=structure)).speed
+
+    wing = build_wing(cfg)
+    offsets = []
+    speeds = []
+    for seconds in (1.0, 1.0 + 1 / 3):  # "1.0" and "1.3333333333333333": 15 bytes more before the arrays
+        data = cache.encode(key, dataclasses.replace(wing, build_seconds=seconds))
+        base = np.frombuffer(data, np.uint8).ctypes.data
+        offsets.append(tuple((a.ctypes.data - base) % 64 for a in cache._npz_arrays(data).values()))
+        speeds.append(uf(cache.decode(data, key, WingModel)))
+    assert offsets[0] != offsets[1]  # the arrays do lie at other alignments in the two entries
+    assert speeds[0] == speeds[1] == uf(wing), speeds

@@ -7,7 +7,9 @@ and its eigen-decomposition, a von Kármán factor or a large-deflection model).
 
 Format.  An entry ``KEY.npz`` is an uncompressed NumPy archive (``numpy.load`` reads it
 with ``allow_pickle=False``; wingstore reads it as views of one buffer, refusing object
-dtypes, the one way an ``.npy`` member holds a pickle): its
+dtypes, the one way an ``.npy`` member holds a pickle, and copies each array it uses to a
+64-byte boundary, so that what is computed from an entry does not depend on where in the
+file its arrays lay): its
 arrays, and ``header``, a UTF-8 JSON document (stored as bytes) that holds the key,
 the SHA-256 of the tree and of every array (name, dtype, shape and bytes) and the
 *tree*: the cached object's dataclass fields as plain values, arrays by name, sparse
@@ -242,6 +244,27 @@ def encode(key: str, obj) -> bytes:
     return buf.getvalue()
 
 
+ALIGN = 64  #: bytes: every decoded array starts on such a boundary (:func:`_aligned`)
+
+
+def _aligned(a: np.ndarray) -> np.ndarray:
+    """A copy of ``a`` whose data starts on an :data:`ALIGN`-byte boundary.
+
+    The arrays of an entry lie at byte offsets that depend on what precedes them in the file (the header's length:
+    a build time with one digit more moves them all), and the last bits of a computation can depend on an array's
+    address: vectorised loops and BLAS kernels split their work at alignment boundaries, so a sum is taken in
+    another order.  Measured: the paper's flutter speed at y_s/c = 0.29 is 18.33024972833229 or ...3358 m/s with the
+    same arrays at two sets of offsets.  Copied to one alignment, the same entry computes the same bits wherever it
+    lay.
+    """
+    buf = np.empty(a.nbytes + ALIGN, np.uint8)
+    off = (-buf.ctypes.data) % ALIGN
+    fortran = a.flags.f_contiguous and not a.flags.c_contiguous
+    out = buf[off:off + a.nbytes].view(a.dtype).reshape(a.shape, order="F" if fortran else "C")
+    out[...] = a
+    return out
+
+
 class _Decoder:
     def __init__(self, arrays: dict[str, np.ndarray]):
         self.arrays = arrays
@@ -251,7 +274,7 @@ class _Decoder:
         if not isinstance(name, str) or name not in self.arrays or name == "header":
             raise CacheEntryError(f"names a missing array {name!r}")
         self.used.add(name)
-        return self.arrays[name]
+        return _aligned(self.arrays[name])
 
     def node(self, n):
         import scipy.sparse as sp
@@ -522,6 +545,11 @@ def store(key: str, obj) -> None:
     except TypeError as exc:
         log.warning("not cached: %s", exc)
         return
+    _write(key, data)
+
+
+def _write(key: str, data: bytes) -> None:
+    """The encoded entry ``data`` written under ``key`` (a failure is a warning)."""
     d = _private_dir(create=True)
     if d is None:
         return
@@ -565,7 +593,9 @@ def load_or_build(key: str, expected: type, build):
     """The entry ``key`` (of type ``expected``), else ``build()`` stored under it.
 
     A missing entry is built under its lock (module docstring): a process that finds another building it waits,
-    then loads what that one stored (or builds it itself, if that one failed or could not store it).
+    then loads what that one stored (or builds it itself, if that one failed or could not store it).  What a build
+    returns is its entry decoded, the object a later load gives, with the cache on or off: the first run and every
+    later one compute with the same arrays in the same layout (:func:`_aligned`), so to the same bits.
     """
     obj = load(key, expected)
     if obj is not None:
@@ -574,5 +604,12 @@ def load_or_build(key: str, expected: type, build):
         obj = load(key, expected)  # built meanwhile by the process that held the lock
         if obj is None:
             obj = build()
-            store(key, obj)
+            try:
+                data = encode(key, obj)
+            except TypeError as exc:
+                log.warning("not cached: %s", exc)
+                return obj
+            if enabled():
+                _write(key, data)
+            obj = decode(data, key, expected)
     return obj
