@@ -540,12 +540,18 @@ def store(key: str, obj) -> None:
     """Write ``obj`` (an instance of :data:`CLASSES`) under ``key``; a failure is a warning, never an error."""
     if not enabled():
         return
+    data = _encoded(key, obj)
+    if data is not None:
+        _write(key, data)
+
+
+def _encoded(key: str, obj) -> bytes | None:
+    """:func:`encode`, or ``None`` with a warning for an object that cannot be data."""
     try:
-        data = encode(key, obj)
+        return encode(key, obj)
     except TypeError as exc:
         log.warning("not cached: %s", exc)
-        return
-    _write(key, data)
+        return None
 
 
 def _write(key: str, data: bytes) -> None:
@@ -604,10 +610,8 @@ def load_or_build(key: str, expected: type, build):
         obj = load(key, expected)  # built meanwhile by the process that held the lock
         if obj is None:
             obj = build()
-            try:
-                data = encode(key, obj)
-            except TypeError as exc:
-                log.warning("not cached: %s", exc)
+            data = _encoded(key, obj)
+            if data is None:
                 return obj
             if enabled():
                 _write(key, data)
