@@ -12,9 +12,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from wingstore.analysis.branches import (
-    Branch, BranchProblem, GapSpring, HarmonicBalance, LinearSystem, branches_dataset, branches_to_dict,
+    GROWTH_TOL, Branch, BranchProblem, GapSpring, HarmonicBalance, LinearSystem, branches_dataset, branches_to_dict,
     continue_branch, lco_branches, onset, trace_branches, wing_problem,
 )
+from wingstore.analysis.branches.stability import MARGINAL_BAND
 from wingstore.analysis.floquet import floquet_multipliers, march, orbit_states, resize
 from wingstore.analysis.flutter import flutter_speed
 
@@ -247,6 +248,28 @@ def test_trivial_multiplier_is_one(model_068):
     p = wing_problem(model_068, 0.5, False)
     br = continue_branch(p, onset(p), 8, (18.0, 34.0), max_points=25, freeplay="aft")
     assert floquet_multipliers(br.hb, br.points[-1].y).trivial_error > 1e-5
+
+
+def test_shifted_copies_of_the_trivial_multiplier_are_not_multipliers(model_068):
+    """At a low truncation the phase shift moved by one harmonic (μ = e^{∓iθ}) is perturbed off the unit circle but
+    stays centred: on the Hopf-started branch at y_s/c = 0.68, d = 0.5, H = 4, at 25.79 m/s, it read ρ = 0.995
+    (growth -0.045 1/s, inside the marginal band, so every such point went through the refinement) as a multiplier
+    of its own.  It is no multiplier: the orbit re-solved at H = 20 has no non-trivial ρ within 1e-2 of 1, and
+    there the largest growth is -1.69 1/s.  Checked: at H = 4 no non-trivial ρ within 1e-2 of 1 either, the largest
+    growth below the band (the H = 4 value of the genuine one, -2.03 1/s: 0.34 1/s of truncation error, measured),
+    and the same verdict as at H = 20."""
+    p = wing_problem(model_068, 0.5, True)
+    br = continue_branch(p, onset(p), 4, (18.0, 34.0), max_points=40)
+    y = _orbit_on(br, 25.794)
+    band = MARGINAL_BAND * GROWTH_TOL
+    h20 = HarmonicBalance(p, 20, br.hb.omega_ref, br.hb.speed_ref)
+    z = Branch(hb=h20, start=None, points=[], folds=[], stop_reason="", weights=None).solve(resize(br.hb, y, h20))
+    assert z is not None
+    for hb, yy in ((br.hb, y), (h20, z)):
+        fr = floquet_multipliers(hb, yy)
+        assert np.abs(fr.nontrivial() - 1).min() > 1e-2
+        assert _growth(hb, yy) < -band
+    assert abs(_growth(br.hb, y) - _growth(h20, z)) < 0.5
 
 
 def test_harmonic_convergence_is_monotone(model_068, vk_branch_d0):

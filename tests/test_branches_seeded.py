@@ -201,9 +201,10 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
     frequency ≤ 1.4e-5, all stable (growth ≤ +0.030 1/s at 27–29 m/s, ≤ −0.13 elsewhere); d = 1.0, 24 periodic
     records (rest at 24–25 m/s, the onset-started branch at 26 m/s, the seeded one from 28 m/s; 27 m/s chaotic,
     λ = 5.1–6.3 1/s), amplitude ≤ 3.0e-3, frequency ≤ 1.1e-5; at H = 15 Hill's method gives the three records
-    at 29 m/s a spurious multiplier ρ = 1.006 (+0.052 1/s), in the marginal band, so their stability is that of
-    the refinement (``branches.stability.refined_floquet``): -0.234 1/s at H = 20 and 25, converged; all 24
-    stable."""
+    at 29 m/s -0.234 1/s, in the marginal band, so their stability is that of the refinement
+    (``branches.stability.refined_floquet``): -0.234 1/s at H = 20 and 25, converged; all 24 stable (before the
+    shifted copies of the trivial multiplier were recognised, H = 15 read such a copy there, ρ = 1.006, +0.052
+    1/s)."""
     ds = lco_branches(model_068, d, (18.0, 36.0), 15, seed=True, seed_speeds=np.arange(24.0, 34.01, 1.0),
                       stability=True, stability_every=1000, max_points=200)
     rows = [r for r in branches_to_dict(ds)["marched"] if r["kind"] == "periodic"]
@@ -214,7 +215,7 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
         assert abs(r["hb_frequency_hz"] / r["frequency_hz"] - 1) < 0.015, r
     for r in rows:
         assert r["floquet_growth_1_s"] <= 0.05, r
-    if d == 1.0:  # the refinement is what decides at 29 m/s (H = 15 alone reads +0.052 1/s there)
+    if d == 1.0:  # the refinement decides at 29 m/s (H = 15 reads -0.234 1/s there, inside the band)
         at29 = [r for r in rows if r["speed_m_s"] == 29.0]
         assert at29 and all(r["floquet_harmonics"] > 15 for r in at29), at29
 
@@ -222,11 +223,12 @@ def test_every_marched_attractor_lies_on_a_stable_branch_point(model_068, d):
 @pytest.mark.slow
 def test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics(model_068):
     """The marginal point of the wing check (d = 1.0, 29 m/s), solved directly at more harmonics (the reference
-    of the refinement there): seeded at H = 15 the marched orbit has a spurious multiplier ρ ≈ 1.006 ± 0.001i
-    (growth +0.052 1/s, above the 0.05 1/s criterion); with more harmonics it is gone and the orbit is stable,
-    as the march says: at H = 20 and 25 the largest growth is -0.234 1/s (the same to 1e-6 1/s, converged;
-    measured) with the orbit's rms unchanged to 1e-6.  The test: stable at H = 20 and 25 (growth < -0.1 1/s)
-    and the two growths within 1e-3 1/s."""
+    of the refinement there): the orbit is stable, as the march says: at H = 20 and 25 the largest growth is
+    -0.234 1/s (the same to 1e-6 1/s, converged; measured) with the orbit's rms unchanged to 1e-6.  Seeded at
+    H = 15 it read a spurious ρ ≈ 1.006 ± 0.001i (+0.052 1/s, above the 0.05 1/s criterion) until the shifted
+    copies of the trivial multiplier (μ = e^{∓iθ}, ``floquet._trivial_copies``) were recognised: now -0.2341 1/s
+    there too (measured).  The test: stable at H = 15, 20 and 25 (growth < -0.1 1/s) and the growths within
+    1e-3 1/s."""
     from wingstore.analysis.branches import wing_problem
     from wingstore.analysis.floquet import floquet_multipliers
 
@@ -235,12 +237,12 @@ def test_marched_orbit_at_29_m_s_is_stable_with_more_harmonics(model_068):
     kind, _, T, _ = seeding.periodicity(run.tip_over_h, run.beta_deg, run.dt)
     assert kind == "periodic"
     growth = []
-    for H in (20, 25):
+    for H in (15, 20, 25):
         hb, y, msg = seeding.seed_orbit(p, 29.0, run.final_state, T, H)
         assert y is not None, msg
         fr = floquet_multipliers(hb, y)
         growth.append(float(np.log(np.abs(fr.nontrivial())).max() * hb.omega(y) / (2 * np.pi)))
-    assert max(growth) < -0.1 and abs(growth[0] - growth[1]) < 1e-3, growth
+    assert max(growth) < -0.1 and np.ptp(growth) < 1e-3, growth
 
 
 @pytest.mark.slow

@@ -52,7 +52,11 @@ harmonics); the representative is the copy whose eigenvector is centred on k = 0
 (continuous-time Floquet multiplier of the sampled motion; copy-invariant), the
 Floquet exponent η = ln μ / Δt [1/s].  Period doubling shows as ρ = -1 (an
 eigenvector of half-integer harmonics, μ = e^{±iθ/2}·|μ|), Neimark–Sacker as a
-complex pair crossing |ρ| = 1, a fold or symmetry breaking as a second ρ = +1.
+complex pair crossing |ρ| = 1, a fold or symmetry breaking as a second ρ = +1.  The copies of the trivial
+multiplier are e^{-ijθ} with the phase shift moved by j harmonics; the truncation perturbs them and can leave one
+centred (measured: |μ| = 1 - 3.5e-5 at j = ±1, centroid 0.14–0.48, so ρ = 0.995, growth -0.045 1/s, at H = 4;
+ρ = 1.006, +0.052 1/s, at H = 15), so they are recognised by their eigenvector instead
+(:func:`_trivial_copies`) and dropped: an autonomous orbit has one trivial multiplier.
 
 Measured alternatives.  (1) N-step shooting with N = round(2π/θ) (the monodromy of
 the tangent maps along the HB orbit): phase mismatch 0.006–0.023 rad on the wing,
@@ -257,10 +261,53 @@ def floquet_multipliers(hb, y: np.ndarray, harmonics: int | None = None) -> Floq
     Vc = V.reshape(nk * ns, -1)[:, order]
     match = np.abs(vs.conj() @ Vc) / (np.linalg.norm(vs) * np.linalg.norm(Vc, axis=0) + 1e-300)
     triv = int(np.argmax(match))
+    copies = _trivial_copies(Vc, Xs, mu_r, rho, theta, triv)
+    if copies:  # shifted copies of the trivial multiplier that the truncation left centred: not multipliers
+        keep = np.setdiff1d(np.arange(rho.size), copies)
+        triv = int(np.flatnonzero(keep == triv)[0])
+        mu_r, cen_r, rho, logmu = mu_r[keep], cen_r[keep], rho[keep], logmu[keep]
     srt = np.argsort(-np.abs(rho), kind="stable")
     return FloquetResult(rho=rho[srt], mu=mu_r[srt], exponent=logmu[srt] / sy.dt, centroid=cen_r[srt],
                          trivial=int(np.flatnonzero(srt == triv)[0]), theta=float(theta), dt=float(sy.dt),
                          harmonics=Hs, balance_harmonics=H)
+
+
+#: overlap (|cos| of the angle) with the phase-shift vector shifted by j harmonics above which a representative with
+#: ρ ≈ 1 and μ ≈ e^{-ijθ} (j ≠ 0) is a copy of the trivial multiplier (:func:`_trivial_copies`); measured 0.94–0.96
+#: for such copies and at most 0.62 between the phase-shift vector and its own shifts or a genuine multiplier's vector
+TRIVIAL_COPY_OVERLAP = 0.9
+
+
+def _trivial_copies(Vc: np.ndarray, Xs: np.ndarray, mu: np.ndarray, rho: np.ndarray, theta: float, trivial: int,
+                    rtol: float = 0.01) -> list:
+    """Representatives that are copies of the trivial multiplier: ρ within ``rtol`` of 1, μ ≈ e^{-ijθ} with j ≠ 0,
+    and an eigenvector (column of ``Vc``, complex harmonics k = -H…H by state) that is the phase-shift vector ``Xs``
+    (nk, ns) shifted by j harmonics (overlap ≥ :data:`TRIVIAL_COPY_OVERLAP`).
+
+    Why.  The truncation perturbs the shifted copies of the trivial multiplier (μ = e^{-ijθ}, the phase shift moved
+    by j harmonics, cut at ±H): measured on the wing at y_s/c = 0.68, d = 0.5 (paper model), |μ| = 1 - 3.5e-5 at
+    j = ±1, so ρ = 0.995 (growth -0.046 1/s, inside the marginal band of the stability check), and a centroid of
+    only 0.14–0.48, so :func:`_representatives` (which tells copies apart by a centroid difference of ½) kept it as a
+    multiplier of its own; the same orbit re-solved with more harmonics has no multiplier there.  Such a copy is no
+    Floquet multiplier of the orbit (an autonomous orbit has one trivial multiplier); a genuine second multiplier
+    near 1 (a fold) has μ near 1 itself (j = 0) and is kept.
+    """
+    nk = Xs.shape[0]
+    out = []
+    for i in np.flatnonzero(np.abs(rho - 1.0) <= rtol):
+        j = int(round(-np.angle(mu[i]) / theta))
+        if i == trivial or j == 0 or abs(j) >= nk:
+            continue
+        s = np.zeros_like(Xs)
+        if j > 0:
+            s[j:] = Xs[:-j]
+        else:
+            s[:j] = Xs[-j:]
+        v = s.ravel()
+        ov = abs(np.vdot(v, Vc[:, i])) / (np.linalg.norm(v) * np.linalg.norm(Vc[:, i]) + 1e-300)
+        if ov >= TRIVIAL_COPY_OVERLAP:
+            out.append(int(i))
+    return out
 
 
 def _real_basis(A: np.ndarray, H: int) -> np.ndarray:

@@ -12,8 +12,9 @@ Marginal multipliers checked under refinement (:func:`refined_floquet`)
 Hill's method at H harmonics resolves the genuine multipliers of a well-resolved orbit
 to far better than the criterion (the marched orbit at y_s/c = 0.68, d = 1.0, 29 m/s,
 paper model: -0.234145 1/s at H = 15, -0.234136 at 20 and 25), but the truncation
-can also leave a spurious eigenvalue next to the unit circle — there ρ = 1.006 -
-0.001i at H = 15 (growth +0.052 1/s, above the 0.05 1/s criterion), gone at H = 20 —
+can also leave a spurious eigenvalue next to the unit circle (a shifted copy of the
+trivial multiplier is one, which ``wingstore.analysis.floquet`` recognises and drops:
+there it read ρ = 1.006 - 0.001i at H = 15, growth +0.052 1/s, before it was recognised)
 and near a bifurcation the genuine critical multiplier itself is what a low H gets
 wrong (the typical section with pitch freeplay at 8.4 m/s, in its Neimark–Sacker
 window: -0.163 1/s at H = 3, +0.224 at 8, +0.198 at 13, +0.201 at 30).  Both read
