@@ -51,6 +51,37 @@ def _s_curve(every=1):
     return _dataset([(U, A, nu, "left the speed range")], folds=[(0, 24.0, 0.5), (0, 22.0, 1.5)])
 
 
+def test_a_switch_across_a_gap_between_stable_stretches_is_marched():
+    """The lower record's branch loses stability going up (21 m/s: a Neimark–Sacker point) below the speed where
+    the upper record's branch becomes stable going down (23 m/s).  Between them neither periodic orbit attracts, so
+    the march is on another attractor (the wing's converged model at y_s/c = 0.68, d = 0.5: a small non-periodic
+    motion up to 1.030 Uf, the small LCO unstable from 1.002 Uf, the large one stable from ~1.02 Uf).  The switch
+    is where the march says — here a stub that stays small below 24 m/s — and not the small stretch's end; without
+    a march it is the whole bracket from that end to the upper record.  Before, the bracket collapsed onto the
+    stretch's end (21 m/s, "stability") and no march was asked."""
+    U0 = np.linspace(18.0, 26.0, 81)
+    U1 = np.linspace(22.0, 30.0, 81)
+    ds = _dataset([(U0, np.full(U0.size, 0.3), np.where(U0 <= 21.0, 0, 2), "left the speed range"),
+                   (U1, 5.0 + (U1 - 22.0), np.where(U1 >= 23.0, 0, 1), "left the speed range")])
+    ds["marched_ic"] = ("marched", np.array(["IC1", "IC1"]))
+    ds["marched_speed_m_s"] = ("marched", np.array([20.0, 25.0]))
+    ds["marched_kind"] = ("marched", np.array(["periodic", "periodic"]))
+    ds["marched_branch"] = ("marched", np.array([0, 1]))
+    ds["marched_w_tip_rms_over_h"] = ("marched", np.array([0.3, 8.0]))
+    ds["marched_hb_w_tip_rms_over_h"] = ("marched", np.array([0.3, 8.0]))
+    asked = []
+
+    def march(us):
+        asked.extend(us)
+        return np.where(np.asarray(us) < 24.0, 0.3, 8.0)
+
+    j = tr.path_transitions(ds, 20.0, march=march, tol=0.002)["jump"]
+    assert j.how == "bisection (march)" and j.low <= 24.0 <= j.high and j.high - j.low <= 0.002 * 20.0 + 1e-9, j
+    assert min(asked) < 22.0 and max(asked) > 24.0  # the march was asked over the whole gap
+    j = tr.path_transitions(ds, 20.0)["jump"]
+    assert j.how == "between marched speeds" and 21.0 <= j.low <= 21.1 and j.high == 25.0, j
+
+
 @pytest.mark.parametrize("every", [1, 7])
 def test_folds_end_the_stable_stretches(every):
     """The S-curve's large stable stretch ends at the lower fold (Up = 22 m/s, exactly: the fold is located) and

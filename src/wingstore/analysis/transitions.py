@@ -37,7 +37,9 @@ A march from a small initial condition (I.C.1) stays on a small attractor while 
 state below the onset of the linearisation about it (``onset_speed_m_s``) and the stable branch points
 below ``large``.  Their speed intervals, joined where they overlap or touch (within ``join`` × Uf),
 form the small set reached from the lowest speed; the jump is its upper end, provided a stable large
-LCO exists just above it (else no jump is found).
+LCO exists just above it (else no jump is found).  Along the march's path (:func:`march_path`) a switch whose
+small stable stretch ends below the speed where the large one begins is not placed at that end: between them
+the march is on an attractor that no periodic branch point represents, and the switch is marched.
 
 β(0) threshold
 --------------
@@ -434,7 +436,13 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
     (rest, or an attractor no seed refined: the record's amplitude; diverged records are left out).  Where two
     neighbouring records differ as the marched rules see it (one below ``large`` and one above, or a threefold
     change onto a large LCO), the switch lies between the speed where the lower record's stable stretch ends (going
-    up) and where the upper record's begins (going down), within the two speeds; ``march(speeds) -> w_tip rms / h``
+    up) and where the upper record's begins (going down), within the two speeds.  When the first ends below the
+    second by more than ``tol`` (a gap: neither orbit is stable in between, so the march is on another attractor
+    there, quasi-periodic or chaotic past a Neimark–Sacker point, or an orbit no seed refined), the switch lies
+    anywhere from the first's end up to the upper record's speed: measured on the wing (converged model, y_s/c = 0.68,
+    d = 0.5), the small LCO loses stability at 1.002 Uf and the large one is stable from ~1.02 Uf, while I.C.1's
+    march stays on a small non-periodic motion (0.25–0.31 h, in 10 s and in 40 s records) up to 1.030 Uf and is on
+    the large LCO from 1.035 Uf.  ``march(speeds) -> w_tip rms / h``
     of a march from ``ic`` at those speeds, when given, narrows it by bisection (``per_round`` speeds a round, at
     most ``max_rounds`` rounds, until narrower than ``tol`` × ``flutter_speed``), each speed counted on the side
     whose amplitude it is nearer (in log).
@@ -474,7 +482,13 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
         if b2 >= 0:
             e = _reach(ds, b2, u2, a2, up=False)
             if e.speed > lo:
-                lo = min(e.low, hi)
+                if e.low > hi + tol * flutter_speed:
+                    # a gap: the lower record's attractor stops (at hi) below where the upper record's orbit becomes
+                    # stable; in between the march is on another attractor (a torus or chaos past a Neimark-Sacker
+                    # point, or an orbit no seed refined), whose class decides: the switch lies from hi up to u2
+                    lo, hi, how = hi, u2, "between marched speeds"
+                else:
+                    lo = min(e.low, hi)
         if march is not None and hi - lo > tol * flutter_speed:
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
