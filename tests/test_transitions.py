@@ -82,6 +82,34 @@ def test_a_switch_across_a_gap_between_stable_stretches_is_marched():
     assert j.how == "between marched speeds" and 21.0 <= j.low <= 21.1 and j.high == 25.0, j
 
 
+def _with_records(ds, speeds, branches, amplitudes):
+    """``ds`` with I.C.1 marched records (periodic, on the given branches) as ``lco_branches(..., seed=True)``
+    writes them."""
+    n = len(speeds)
+    ds["marched_ic"] = ("marched", np.array(["IC1"] * n))
+    ds["marched_speed_m_s"] = ("marched", np.asarray(speeds, float))
+    ds["marched_kind"] = ("marched", np.array(["periodic"] * n))
+    ds["marched_branch"] = ("marched", np.asarray(branches, int))
+    ds["marched_w_tip_rms_over_h"] = ("marched", np.asarray(amplitudes, float))
+    ds["marched_hb_w_tip_rms_over_h"] = ("marched", np.asarray(amplitudes, float))
+    return ds
+
+
+@pytest.mark.parametrize("leaves", [24.0, 25.5])
+def test_a_switch_past_a_fold_is_where_the_march_leaves(leaves):
+    """The S-curve (small and stable up to its fold at 24 m/s, large and stable from 22 m/s), I.C.1 records at
+    21 (small) and 27 m/s (large).  A march that leaves the small orbit at its fold (24 m/s) gives the fold; one
+    that stays on a small motion past it (to 25.5 m/s: on the wing, the converged model at y_s/c = 0.68, d = 1.0,
+    stays on a small non-periodic motion from the fold at 1.002 Uf to 1.030 Uf) gives where it leaves — within the
+    bisection's tolerance either way (0.002 × 20 m/s)."""
+    ds = _with_records(_s_curve(), [21.0, 27.0], [0, 0], [0.1, 4.0])
+    j = tr.path_transitions(ds, 20.0, march=lambda us: np.where(np.asarray(us) < leaves, 0.5, 4.0))["jump"]
+    assert j.how == "bisection (march)" and j.low - 1e-9 <= leaves <= j.high + 1e-9, j
+    assert j.high - j.low <= 0.002 * 20.0 + 1e-9
+    j = tr.path_transitions(ds, 20.0)["jump"]  # no march: the fold, as the branches say
+    assert j.how == "fold" and j.value == pytest.approx(24.0), j
+
+
 @pytest.mark.parametrize("every", [1, 7])
 def test_folds_end_the_stable_stretches(every):
     """The S-curve's large stable stretch ends at the lower fold (Up = 22 m/s, exactly: the fold is located) and
