@@ -110,6 +110,21 @@ def test_a_switch_past_a_fold_is_where_the_march_leaves(leaves):
     assert j.how == "fold" and j.value == pytest.approx(24.0), j
 
 
+def test_a_switch_on_the_lower_branch_itself_is_where_it_crosses_large():
+    """The lower record's branch rises through 1 h (at 20.5 m/s) well below the end of its stable stretch (24 m/s),
+    the upper record lies on another branch, stable from 20 m/s (the paper model at y_s/c = 0.68, d = 2.0: the march
+    through 1 h at 1.055 Uf on the 1.05 Uf record's branch, stable to ~1.09 Uf).  A march that follows the lower
+    branch switches class where it crosses 1 h, not past the stretch's end."""
+    U0 = np.linspace(18.0, 26.0, 81)
+    U1 = np.linspace(19.0, 27.0, 81)
+    ds = _dataset([(U0, 0.5 + (U0 - 18.0) / 5.0, np.where(U0 <= 24.0, 0, 2), "left the speed range"),
+                   (U1, np.full(U1.size, 1.3), np.where(U1 >= 20.0, 0, 1), "left the speed range")])
+    ds = _with_records(ds, [19.0, 25.0], [0, 1], [0.7, 1.3])
+    march = lambda us: np.where(np.asarray(us) < 24.0, 0.5 + (np.asarray(us) - 18.0) / 5.0, 1.3)  # noqa: E731
+    s = tr.march_path(ds, 20.0, march=march, tol=0.002)[1][0]
+    assert s.how == "bisection (march)" and s.low - 1e-9 <= 20.5 <= s.high + 1e-9, s
+
+
 @pytest.mark.parametrize("every", [1, 7])
 def test_folds_end_the_stable_stretches(every):
     """The S-curve's large stable stretch ends at the lower fold (Up = 22 m/s, exactly: the fold is located) and

@@ -39,8 +39,8 @@ below ``large``.  Their speed intervals, joined where they overlap or touch (wit
 form the small set reached from the lowest speed; the jump is its upper end, provided a stable large
 LCO exists just above it (else no jump is found).  Along the march's path (:func:`march_path`) a switch whose
 small stable stretch ends (a fold, a loss of stability) is not placed at that end when a march is given: past it
-the march may be on an attractor that no periodic branch point represents, so the switch is marched from that end
-up to the next marched record.
+the march may be on an attractor that no periodic branch point represents, so the switch is marched between the
+two marched records.
 
 β(0) threshold
 --------------
@@ -440,13 +440,16 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
     up) and where the upper record's begins (going down), within the two speeds.  When the first ends below the
     second by more than ``tol`` (a gap: neither orbit is stable in between, so the march is on another attractor
     there, quasi-periodic or chaotic past a Neimark–Sacker point, or an orbit no seed refined), the switch lies
-    anywhere from the first's end up to the upper record's speed.  Past that end the march may go on, on such an
-    attractor, even where the upper orbit is stable: so with a ``march`` the switch is marched from the end of the
-    lower record's stable stretch (or the rest state's onset) up to the upper record, whatever ends the stretch.
-    Measured on the wing, I.C.1, the full run's seeds: converged model, y_s/c = 0.68, d = 0.5, the small LCO loses
-    stability at 1.002 Uf and the large one is stable from ~1.02 Uf; at d = 1.0 the small branch folds at 1.002 Uf,
-    where the large one is stable; in both the march stays on a small non-periodic motion (0.25–0.31 h and 0.5–0.6 h,
-    in 10 s and in 40 s records) up to 1.030 Uf and is on the large LCO from 1.035 Uf.  ``march(speeds) -> w_tip rms / h``
+    anywhere from the first's end up to the upper record's speed.  That is the bracket without a ``march``; with
+    one, the switch is marched over the two records' whole interval, since the branches can place it wrongly either
+    way.  Past the lower stretch's end the march may go on, on such an attractor, even where the upper orbit is
+    stable — measured on the wing, I.C.1, the full run's seeds: converged model, y_s/c = 0.68, d = 0.5, the small
+    LCO loses stability at 1.002 Uf and the large one is stable from ~1.02 Uf; at d = 1.0 the small branch folds at
+    1.002 Uf, where the large one is stable; in both the march stays on a small non-periodic motion (0.25–0.31 h
+    and 0.5–0.6 h, in 10 s and in 40 s records) up to 1.030 Uf and is on the large LCO from 1.035 Uf.  And below
+    that end the lower branch itself may cross ``large``: paper model, 0.68, d = 2.0, the march's amplitude rises
+    through 1 h at 1.055 Uf on the branch of the 1.05 Uf record, which stays stable to ~1.09 Uf.
+    ``march(speeds) -> w_tip rms / h``
     of a march from ``ic`` at those speeds, when given, narrows it by bisection (``per_round`` speeds a round, at
     most ``max_rounds`` rounds, until narrower than ``tol`` × ``flutter_speed``), each speed counted on the side
     whose amplitude it is nearer (in log).
@@ -477,15 +480,12 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
         if (a1 < large) == (a2 < large) and not (hi_a >= large and hi_a >= 3.0 * max(lo_a, 1e-300)):
             continue
         lo, hi, how = u1, u2, "between marched speeds"
-        end = None  # where the lower record's attractor stops being stable (going up)
         if b1 >= 0:
             e = _reach(ds, b1, u1, a1, up=True)
             if e.speed < hi:
                 hi, how = max(e.high, lo), e.how
-                end = max(e.low, lo)
         elif a1 == 0.0 and "onset_speed_m_s" in ds and u1 <= float(ds["onset_speed_m_s"]) < hi:
             hi, how = float(ds["onset_speed_m_s"]), "onset"
-            end = hi
         if b2 >= 0:
             e = _reach(ds, b2, u2, a2, up=False)
             if e.speed > lo:
@@ -496,10 +496,11 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
                     lo, hi, how = hi, u2, "between marched speeds"
                 else:
                     lo = min(e.low, hi)
-        if march is not None and end is not None:
-            # past that end the march may go on, on an attractor that no branch point represents (a torus past a
-            # Neimark-Sacker point, chaos, a small motion about the gap): the switch is marched from there to u2
-            lo, hi = end, u2
+        if march is not None:
+            # the march decides over the two records' whole interval: past the lower stretch's end it may go on, on
+            # an attractor that no branch point represents (a torus past a Neimark-Sacker point, chaos, a small
+            # motion about the gap), and below it the lower branch itself may cross `large`
+            lo, hi = u1, u2
         if march is not None and hi - lo > tol * flutter_speed:
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
