@@ -428,6 +428,32 @@ def _reach_end(ds, b: int, u0: float, a0: float, up: bool):
     return _end_of(U, A, st, q, s, ev, stop), q
 
 
+def _branch_bracket(ds, lower, upper, gap: float):
+    """The switch between two marched records (speed, amplitude, branch) read off the branches alone (no march):
+    from where the lower record's stable stretch ends (going up; the rest state's onset) to where the upper record's
+    begins (going down), or, across a gap wider than ``gap`` [m/s] between the two, from the first up to the upper
+    record (:func:`march_path`).  Returns (low, high, how)."""
+    (u1, a1, b1), (u2, a2, b2) = lower, upper
+    lo, hi, how = u1, u2, "between marched speeds"
+    if b1 >= 0:
+        e = _reach(ds, b1, u1, a1, up=True)
+        if e.speed < hi:
+            hi, how = max(e.high, lo), e.how
+    elif a1 == 0.0 and "onset_speed_m_s" in ds and u1 <= float(ds["onset_speed_m_s"]) < hi:
+        hi, how = float(ds["onset_speed_m_s"]), "onset"
+    if b2 >= 0:
+        e = _reach(ds, b2, u2, a2, up=False)
+        if e.speed > lo:
+            if e.low > hi + gap:
+                # a gap: the lower record's attractor stops (at hi) below where the upper record's orbit becomes
+                # stable; in between the march is on another attractor (a torus or chaos past a Neimark-Sacker
+                # point, or an orbit no seed refined), whose class decides: the switch lies from hi up to u2
+                lo, hi, how = hi, u2, "between marched speeds"
+            else:
+                lo = min(e.low, hi)
+    return lo, hi, how
+
+
 def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: float = LARGE_AMPLITUDE,
                tol: float = 0.002, per_round: int = 5, max_rounds: int = 3):
     """The attractor a march from ``ic`` reaches at each speed, from the seeded branches' marched records
@@ -479,28 +505,13 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
         hi_a, lo_a = max(a1, a2), min(a1, a2)
         if (a1 < large) == (a2 < large) and not (hi_a >= large and hi_a >= 3.0 * max(lo_a, 1e-300)):
             continue
-        lo, hi, how = u1, u2, "between marched speeds"
-        if b1 >= 0:
-            e = _reach(ds, b1, u1, a1, up=True)
-            if e.speed < hi:
-                hi, how = max(e.high, lo), e.how
-        elif a1 == 0.0 and "onset_speed_m_s" in ds and u1 <= float(ds["onset_speed_m_s"]) < hi:
-            hi, how = float(ds["onset_speed_m_s"]), "onset"
-        if b2 >= 0:
-            e = _reach(ds, b2, u2, a2, up=False)
-            if e.speed > lo:
-                if e.low > hi + tol * flutter_speed:
-                    # a gap: the lower record's attractor stops (at hi) below where the upper record's orbit becomes
-                    # stable; in between the march is on another attractor (a torus or chaos past a Neimark-Sacker
-                    # point, or an orbit no seed refined), whose class decides: the switch lies from hi up to u2
-                    lo, hi, how = hi, u2, "between marched speeds"
-                else:
-                    lo = min(e.low, hi)
-        if march is not None:
+        if march is None:
+            lo, hi, how = _branch_bracket(ds, (u1, a1, b1), (u2, a2, b2), tol * flutter_speed)
+        else:
             # the march decides over the two records' whole interval: past the lower stretch's end it may go on, on
             # an attractor that no branch point represents (a torus past a Neimark-Sacker point, chaos, a small
             # motion about the gap), and below it the lower branch itself may cross `large`
-            lo, hi = u1, u2
+            lo, hi, how = u1, u2, "between marched speeds"
         if march is not None and hi - lo > tol * flutter_speed:
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
