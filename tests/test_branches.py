@@ -254,22 +254,25 @@ def test_shifted_copies_of_the_trivial_multiplier_are_not_multipliers(model_068)
     """At a low truncation the phase shift moved by one harmonic (μ = e^{∓iθ}) is perturbed off the unit circle but
     stays centred: on the Hopf-started branch at y_s/c = 0.68, d = 0.5, H = 4, at 25.79 m/s, it read ρ = 0.995
     (growth -0.045 1/s, inside the marginal band, so every such point went through the refinement) as a multiplier
-    of its own.  It is no multiplier: the orbit re-solved at H = 20 has no non-trivial ρ within 1e-2 of 1, and
-    there the largest growth is -1.69 1/s.  Checked: at H = 4 no non-trivial ρ within 1e-2 of 1 either, the largest
-    growth below the band (the H = 4 value of the genuine one, -2.03 1/s: 0.34 1/s of truncation error, measured),
-    and the same verdict as at H = 20."""
+    of its own.  It is no multiplier: the orbit re-solved at H = 15 has no non-trivial ρ within 1e-2 of 1 (the
+    nearest 0.277 from 1, as at H = 12 and 20), and there the largest growth is -1.690 1/s (-1.6894 / -1.6906 at
+    H = 12 / 20).  Checked: at H = 4 no non-trivial ρ within 1e-2 of 1 either, the largest growth below the band
+    (the H = 4 value of the genuine one, -2.03 1/s: 0.34 1/s of truncation error, measured), and the same verdict
+    as at H = 15."""
     p = wing_problem(model_068, 0.5, True)
     br = continue_branch(p, onset(p), 4, (18.0, 34.0), max_points=40)
     y = _orbit_on(br, 25.794)
     band = MARGINAL_BAND * GROWTH_TOL
-    h20 = HarmonicBalance(p, 20, br.hb.omega_ref, br.hb.speed_ref)
-    z = Branch(hb=h20, start=None, points=[], folds=[], stop_reason="", weights=None).solve(resize(br.hb, y, h20))
+    h15 = HarmonicBalance(p, 15, br.hb.omega_ref, br.hb.speed_ref)
+    z = Branch(hb=h15, start=None, points=[], folds=[], stop_reason="", weights=None).solve(resize(br.hb, y, h15))
     assert z is not None
-    for hb, yy in ((br.hb, y), (h20, z)):
+    growth = []
+    for hb, yy in ((br.hb, y), (h15, z)):
         fr = floquet_multipliers(hb, yy)
         assert np.abs(fr.nontrivial() - 1).min() > 1e-2
-        assert _growth(hb, yy) < -band
-    assert abs(_growth(br.hb, y) - _growth(h20, z)) < 0.5
+        growth.append(float(np.log(np.abs(fr.nontrivial())).max() * hb.omega(yy) / (2 * np.pi)))  # as _growth
+        assert growth[-1] < -band
+    assert abs(growth[0] - growth[1]) < 0.5
 
 
 def test_harmonic_convergence_is_monotone(model_068, vk_branch_d0):
@@ -284,7 +287,8 @@ def test_harmonic_convergence_is_monotone(model_068, vk_branch_d0):
             br = vk_branch_d0[1]
         else:
             p = wing_problem(model_068, d, plate)
-            br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=120)
+            # the orbit read is on the segment after point 84 (7.1 → 5.3 CPU-s for 90 points instead of 120)
+            br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=90)
         y15 = _orbit_on(br, U, first, last)
         hr, yr = _solve_at(br, U, Href, y15)
         ref = hr.xi(yr) / hr.s

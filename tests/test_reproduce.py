@@ -18,6 +18,7 @@ TINY = Plan(spans_linear=4, sweep=Sweep(speed_ratios=(0.5, 0.9, 1.1, 1.3), gap_r
                                          batch_size=500),
             history_duration=2.0, beta0_points=4, beta0_duration=2.0, vg_speeds=8, resolves_grids=False, label="tiny",
             branch_harmonics=4, branch_stability_every=10, branch_max_points=30, branch_cases=((0.68, 0.5),),
+            branch_refine_levels=1,  # the re-check's levels at H + 10 and + 15: 34 of the diagrams' 74 CPU-s
             basin_grid=4, transition_cases=((0.68, 0.5),), branch_range=(0.95, 1.35), seed_step=0.2,
             seed_duration=5.0, transition_tol=0.02, beta0_tol=0.1, static_mxy=(50, 200),  # mxy = 800: 28 CPU-s
             experiment_ensemble=(("members", 2), ("duration", 20.0)))  # the report's 8 x 40 s: ~20 CPU-s

@@ -347,11 +347,10 @@ def test_workers_die_with_their_parent_and_ctrl_c_keeps_batches(tmp_path):
     terminal sends it) stops within seconds with one line and status 130, keeping the finished batches; the
     next start removes the debris and finishes the rest."""
     case = tmp_path / "c.toml"
-    # 16 cases of 40 s in batches of one: seconds of work after the first batch lands, so the SIGINT below always
-    # arrives mid-sweep
-    case.write_text(CASE.replace("duration = 2.0", "duration = 40.0")
-                    .replace("gap_ratios = [0.0, 0.5]", "gap_ratios = [0.0, 0.5, 1.0, 2.0]")
-                    .replace("speeds = [15.0, 28.0]", "speeds = [15.0, 20.0, 24.0, 28.0]"))
+    # 8 cases of 20 s in batches of one: a second of work after the first batch lands (0.4 s per case and worker,
+    # the batch's file included, measured), so the SIGINT below always arrives mid-sweep
+    case.write_text(CASE.replace("duration = 2.0", "duration = 20.0")
+                    .replace("gap_ratios = [0.0, 0.5]", "gap_ratios = [0.0, 0.5, 1.0, 2.0]"))
     out = tmp_path / "out"
     proc = _sweep(case, out, "--workers", "2", start_new_session=True)
     deadline = time.time() + 120
@@ -385,10 +384,10 @@ def test_workers_die_with_their_parent_and_ctrl_c_keeps_batches(tmp_path):
     assert rc == 130 and len(err) == 1 and "interrupted" in err[0] and "batches are kept" in err[0], err
     assert stopped < 5.0
     kept = list((out / "batches").glob("batch-*.nc"))
-    assert done_before < len(kept) < 16
+    assert done_before < len(kept) < 8
     r = run_cli("sweep", str(case), "--out", str(out), "--workers", "0", "--quiet")  # the next start: here
     assert r.returncode == 0, r.stderr
-    assert sorted(xr.open_dataset(out / "sweep.nc")["case"].values.tolist()) == list(range(16))
+    assert sorted(xr.open_dataset(out / "sweep.nc")["case"].values.tolist()) == list(range(8))
 
 
 def test_provenance_records_the_study_that_ran(tmp_path):

@@ -126,3 +126,31 @@ def test_an_attractors_unstable_reading_is_refined_outside_the_band(coarse):
     assert fr.refined and fr.converged and abs(fr.max_growth() - _reference(hb, y)) <= 2 * AGREE * GROWTH_TOL
     hb, y = _solve_at(br, 13.0, 8, _upper(br, 13.0))
     assert not refined_floquet(hb, y, attractor=True).refined
+
+
+def test_refine_levels_bound_the_recheck(coarse):
+    """``refine_levels`` caps the re-check: with one level every refined point of the H = 3 branch is decided at
+    H = 8 (with the default three, the Neimark–Sacker window's points go on to 13 and 18: the premise), the
+    points outside the band stay at 3; a count that is no whole number of levels is refused before any work."""
+    from wingstore.analysis.branches import lco_branches
+    from wingstore.config import ConfigError
+
+    p, br, ons = coarse
+    for levels in (None, 1):
+        for q in br.points:
+            q.floquet = None
+        br.bifurcations.clear()
+        analyse_branch(br, True, None, GROWTH_TOL, False, 1e-10, 10, 2,
+                       **({} if levels is None else {"refine_levels": levels}))
+        ds = branches_dataset(p, [br], ons)
+        n = int(ds.n_points[0])
+        H, refined = ds.stability_harmonics.values[0, :n], ds.stability_refined.values[0, :n]
+        done = ds.n_unstable.values[0, :n] >= 0
+        assert refined.any() and (H[done & ~refined] == 3).all()
+        if levels is None:
+            assert H[refined].max() > 8
+        else:
+            assert (H[refined] == 8).all()
+    for bad in (-1, 1.5, 11):
+        with pytest.raises(ConfigError, match="refine_levels"):
+            lco_branches(p, 0.0, (5.0, 18.0), 3, refine_levels=bad)

@@ -58,7 +58,8 @@ def _branch_case(cfg: ModelConfig, span: float, gap: float, uf: float, p: "Plan"
     if diagram:
         ds = lco_branches(model, gap, (lo * uf, hi * uf), p.branch_harmonics, stability_every=p.branch_stability_every,
                           max_points=p.branch_max_points, seed=True, seed_speeds=ratios * uf, seed_ics=(1, 2, 3),
-                          seed_duration=p.seed_duration, seed_lyapunov=False, seed_runs=runs)
+                          seed_duration=p.seed_duration, seed_lyapunov=False, seed_runs=runs,
+                          **({} if p.branch_refine_levels is None else {"refine_levels": p.branch_refine_levels}))
     else:  # what the transitions need: the branches through the march's attractors (I.C.1), no stability
         ds = seeded_wing_branches(model, gap, (lo * uf, hi * uf), ratios * uf, p.branch_harmonics,
                                   max_points=p.branch_max_points, duration=p.seed_duration, runs=runs)

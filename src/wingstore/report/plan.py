@@ -36,6 +36,9 @@ class Plan:
     branch_harmonics: int = 8
     branch_stability_every: int = 4  #: Floquet multipliers at every k-th branch point
     branch_max_points: int = 200  #: most points of one branch
+    #: most levels of the diagrams' marginal Floquet re-check (``lco_branches``' ``refine_levels``; None: its
+    #: default)
+    branch_refine_levels: int | None = None
     #: the (store span, gap) of the bifurcation diagrams (every model; seeded from marches at I.C.1-3)
     branch_cases: tuple = ((0.29, 0.0), (0.29, 0.5), (0.29, 1.0), (0.68, 0.0), (0.68, 0.5), (0.68, 1.0))
     basin_grid: int = 32  #: the basin map's initial conditions per axis

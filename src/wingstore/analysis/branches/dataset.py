@@ -6,13 +6,13 @@ import time
 
 import numpy as np
 
-from ...config.checks import check_speed_range
+from ...config.checks import check_speed_range, check_value
 from .continuation import continue_branch
 from .onset import onset, pattern_name, side_patterns
 from .problem import GROWTH_TOL, BranchProblem, wing_problem
 from .seeded import add_march, march_to_dict, seeded_branches, wing_lyapunov
 from .seeding import march_wing
-from .stability import _period, analyse_branch
+from .stability import REFINE_LEVELS, _period, analyse_branch
 
 __all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_dict", "clip_to_range", "MAX_HARMONICS"]
 
@@ -20,7 +20,7 @@ __all__ = ["trace_branches", "lco_branches", "branches_dataset", "branches_to_di
 def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: int = 15, *,
                    starts=("engaged",), stability: bool = True, stability_harmonics: int | None = None,
                    stability_every: int = 1, growth_tol: float = GROWTH_TOL, locate: bool = True,
-                   onset_range=(2.0, 60.0),
+                   onset_range=(2.0, 60.0), refine_levels: int = REFINE_LEVELS,
                    **continuation) -> tuple[list, dict]:
     """Onsets, branches, stability and events of ``problem`` (the objects behind :func:`lco_branches`).
 
@@ -54,7 +54,8 @@ def trace_branches(problem: BranchProblem, speed_range=(18.0, 34.0), harmonics: 
         br = continue_branch(problem, o, harmonics, (min(lo, o.speed), max(hi, o.speed)), **continuation)
         tol = continuation.get("newton_tol", 1e-10)
         it = continuation.get("max_iter", 10)
-        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every)
+        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every,
+                       refine_levels=refine_levels)
         branches.append(br)
     return branches, onsets
 
@@ -113,7 +114,7 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
                  stability_harmonics: int | None = None, stability_every: int = 1, growth_tol: float = GROWTH_TOL,
                  locate: bool = True, n_multipliers: int = 6, keep_harmonics: bool = True, seed: bool = False,
                  seed_speeds=None, seed_ics=(1, 2, 3), seed_duration: float = 20.0, seed_runs=None,
-                 seed_lyapunov: bool = True, **continuation):
+                 seed_lyapunov: bool = True, refine_levels: int = REFINE_LEVELS, **continuation):
     """LCO branches in the flight speed, with stability, folds and bifurcations, as an xarray Dataset.
 
     Parameters
@@ -146,6 +147,10 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
         flutter criterion of ``wingstore.analysis.flutter``); a change of the number of unstable
         multipliers between analysed points that no fold explains is a bifurcation, classified by
         the crossing multiplier and located where its growth crosses ``growth_tol``.
+    refine_levels
+        A point whose largest growth is marginal (within ``stability.MARGINAL_BAND`` × ``growth_tol`` of 0) is
+        re-solved with 5, 10, … more harmonics until two levels agree, at most this many levels (0: never;
+        ``wingstore.analysis.branches.stability.refined_floquet``).
     seed
         Also continue, both ways in speed, every periodic attractor of a coarse march that lies on no branch
         yet (``wingstore.analysis.branches.seeding``): the march at ``seed_speeds`` [m/s] (default: every 1 m/s of
@@ -172,6 +177,7 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
     _check_branch_arguments(model_or_problem, gap_ratio, speed_range, harmonics, plate_nonlinearity, starts,
                             stability, stability_harmonics, stability_every, growth_tol, locate, n_multipliers,
                             keep_harmonics)
+    check_value("refine_levels", refine_levels, "int", 0, 10)
     lo, hi = check_speed_range(speed_range)
     model = None
     if isinstance(model_or_problem, BranchProblem):
@@ -187,8 +193,8 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
         problem = wing_problem(model, gap_ratio, plate_nonlinearity, tol)
     branches, onsets = trace_branches(problem, (lo, hi), harmonics, starts=starts, stability=stability,
                                       stability_harmonics=stability_harmonics, stability_every=stability_every,
-                                      growth_tol=growth_tol,
-                                      locate=locate, **continuation)
+                                      growth_tol=growth_tol, locate=locate, refine_levels=refine_levels,
+                                      **continuation)
     orbits = bands = None
     if seed:
         runs, lyap = seed_runs, None
@@ -203,7 +209,7 @@ def lco_branches(model_or_problem, gap_ratio: float = 0.0, speed_range=(18.0, 34
         new, orbits, bands = seeded_branches(problem, runs, harmonics, speed_range, known=branches,
                                              stability=stability, stability_harmonics=stability_harmonics,
                                              stability_every=stability_every, growth_tol=growth_tol, locate=locate,
-                                             lyapunov=lyap, **continuation)
+                                             lyapunov=lyap, refine_levels=refine_levels, **continuation)
         branches = branches + new
     clip_to_range(branches, lo, hi)
     ds = branches_dataset(problem, branches, onsets, growth_tol=growth_tol, n_multipliers=n_multipliers,

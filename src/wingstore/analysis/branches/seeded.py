@@ -19,7 +19,7 @@ from .onset import Onset
 from .problem import GROWTH_TOL, BranchProblem, one_blas_thread
 from .seeding import (SAME_TOL, Band, MarchedOrbit, _canonical, _features, _Known, _odd, periodicity, same_orbit_on,
                       seed_orbit)
-from .stability import analyse_branch, refined_floquet
+from .stability import REFINE_LEVELS, analyse_branch, refined_floquet
 
 __all__ = ["continue_both_ways", "seeded_branches", "wing_lyapunov", "add_march", "march_to_dict"]
 
@@ -123,7 +123,7 @@ _ADVANCE_KEYS = ("ds_min", "max_amplitude_over_h", "target_iterations", "max_tur
 def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_range=(18.0, 34.0), *, known=(),
                     stability: bool = True, stability_harmonics: int | None = None, stability_every: int = 1,
                     growth_tol: float | None = None, locate: bool = True, lyapunov=None, max_points: int = 200,
-                    min_amplitude: float = 1e-3, **continuation):
+                    min_amplitude: float = 1e-3, refine_levels: int = REFINE_LEVELS, **continuation):
     """Branches continued from the periodic attractors of the marched ``runs`` (``seeding.MarchedRun``),
     ``seeding``'s docstring.
 
@@ -135,6 +135,8 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
     lyapunov
         ``lyapunov(runs) -> [(λ, standard error, class), …]`` for the records of speeds with no periodic
         attractor (``wingstore.analysis.lco`` classes); None: those are marked ``quasi-periodic/chaotic``.
+    refine_levels
+        Most levels of the marginal re-check (``stability.refined_floquet``), on the branches and the seeds.
     continuation
         ``ds_max``, ``newton_tol``, ``max_iter``, ``n_time``, ``freeplay`` and the step controls of
         :func:`~wingstore.analysis.branches.continue_branch`.
@@ -177,7 +179,8 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
             continue
         br = continue_both_ways(hb, y, speed_range, known=known, max_points=max_points, newton_tol=tol, max_iter=it,
                                 min_amplitude=min_amplitude, ds_max=continuation.get("ds_max", 0.05), **adv)
-        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every)
+        analyse_branch(br, stability, stability_harmonics, growth_tol, locate, tol, it, stability_every,
+                       refine_levels=refine_levels)
         new.append(br)
         o.branch, o.seeded = n0 + len(new) - 1, True
         known.append(_Known(branch=br, index=o.branch))
@@ -191,8 +194,9 @@ def seeded_branches(problem: BranchProblem, runs, harmonics: int = 15, speed_ran
                 fr = next((r for u, f, w, r in done if u == U and abs(w / om - 1) <= SAME_TOL
                            and np.linalg.norm(f - F) <= SAME_TOL * max(np.linalg.norm(F), 1e-300)), None)
                 if fr is None:
+                    # the march found it: an unstable reading is checked
                     fr = refined_floquet(o.hb, o.y, stability_harmonics, growth_tol=growth_tol, newton_tol=tol,
-                                         attractor=True)  # the march found it: an unstable reading is checked
+                                         levels=refine_levels, attractor=True)
                     done.append((U, F, om, fr))
                 o.floquet_growth = float(np.log(np.abs(fr.nontrivial())).max() * o.hb.omega(o.y) / (2 * np.pi))
                 o.floquet_harmonics, o.floquet_refined = fr.balance_harmonics, fr.refined

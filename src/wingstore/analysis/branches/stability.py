@@ -169,16 +169,17 @@ def _kind(rho: complex) -> str:
 
 
 def _stability(branch: Branch, harmonics: int | None, growth_tol: float, locate: bool, tol: float, max_iter: int,
-               every: int = 1, refine: bool = True):
+               every: int = 1, refine: bool = True, levels: int = REFINE_LEVELS):
     """Floquet multipliers at every ``every``-th point (and the last), marginal ones re-checked with more
-    harmonics (``refine``, :func:`refined_floquet`); stability changes between analysed points classified and
+    harmonics (``refine``: at most ``levels`` levels, :func:`refined_floquet`); stability changes between analysed points classified and
     located where the growth crosses ``growth_tol``."""
     t0 = time.perf_counter()
     hb, W = branch.hb, branch.weights
 
     def fl(p):
         if p.floquet is None:
-            p.floquet = (refined_floquet(hb, p.y, harmonics, growth_tol=growth_tol, newton_tol=tol) if refine
+            p.floquet = (refined_floquet(hb, p.y, harmonics, growth_tol=growth_tol, newton_tol=tol, levels=levels)
+                         if refine
                          else floquet_multipliers(hb, p.y, harmonics))
         return p.floquet
 
@@ -248,11 +249,14 @@ def _grazing(branch: Branch, locate: bool, tol: float, max_iter: int):
 
 @one_blas_thread
 def analyse_branch(br: Branch, stability: bool, stability_harmonics, growth_tol: float, locate: bool, tol: float,
-                   max_iter: int, stability_every: int, refine: bool = True) -> None:
+                   max_iter: int, stability_every: int, refine: bool = True,
+                   refine_levels: int = REFINE_LEVELS) -> None:
     """A traced branch's grazing points and, with ``stability``, its Floquet stability (folds carry none;
-    ``refine``: marginal points re-checked with more harmonics, :func:`refined_floquet`)."""
+    ``refine``: marginal points re-checked with more harmonics, at most ``refine_levels`` levels of
+    :data:`REFINE_STEP`, :func:`refined_floquet`)."""
     _grazing(br, locate, tol, max_iter)
     if stability:
-        _stability(br, stability_harmonics, growth_tol, locate, tol, max_iter, stability_every, refine)
+        _stability(br, stability_harmonics, growth_tol, locate, tol, max_iter, stability_every, refine,
+                   refine_levels)
         for f in br.folds:
             f.floquet = None
