@@ -201,15 +201,17 @@ def test_freeplay_branch_is_homogeneous_in_the_gap(model_068):
     """Freeplay alone (no von Kármán term) is homogeneous of degree one in (ξ, δ): amplitude/δ along the
     branch must not depend on δ.  The continuation works in unknowns scaled by δ, so independent
     continuations for d = 0.5, 0.7 and 1.5 (ratios that are not powers of two, which would scale exactly in
-    floating point) give the same sequence of points through the grazing corner and the folds; 1e-6 (the
-    issue's) against a measured 9e-10 over 120 points (round-off through Newton's tolerance of 1e-10)."""
+    floating point) give the same sequence of points through the grazing corner and the folds (one and two in
+    the 60 points); 1e-6 against a measured 5e-11 at H = 6 (1.5e-10 at H = 8; 9e-10 over 120 points: round-off
+    through Newton's tolerance of 1e-10).  The property holds at any H: H = 6 costs 5.6 CPU-s against 7.1 at 8."""
     out = {}
     for d in (0.5, 0.7, 1.5):
-        ds = lco_branches(model_068, d, plate_nonlinearity=False, harmonics=8, max_points=60, stability=False,
+        ds = lco_branches(model_068, d, plate_nonlinearity=False, harmonics=6, max_points=60, stability=False,
                           starts=("engaged",))
         n = int(ds.n_points[0])
         out[d] = (ds.speed_m_s.values[0, :n], ds.w_tip_rms_over_h.values[0, :n] / d,
                   ds.beta_rms_deg.values[0, :n] / d, ds.frequency_hz.values[0, :n])
+        assert ds.sizes["fold"] >= 1 and ds.sizes["grazing"] >= 1  # through the corner and a fold
     ref = out[0.5]
     assert ref[0].size == 60 and np.ptp(ref[1]) > 0.1 * ref[1].max()  # the branch goes somewhere
     for d in (0.7, 1.5):
