@@ -287,3 +287,6 @@ def test_cli_branches_has_the_seed_option():
 
     r = CliRunner().invoke(cli, ["branches", "--help"])
     assert r.exit_code == 0 and "--seed / --no-seed" in r.output and "periodic attractor" in r.output
+    assert "--refine-levels" in r.output  # the re-check's cap (test_stability_refinement.py)
+    r = CliRunner().invoke(cli, ["branches", "--refine-levels", "11"])
+    assert r.exit_code == 2 and "refine-levels" in r.output

@@ -348,11 +348,14 @@ def basins(store_span, gap, speed, grid, beta0_range, beta0_store, tip0_range, d
 @click.option("--seed/--no-seed", default=False, show_default=True,
               help="Also continue every periodic attractor of a coarse march (every 1 m/s x I.C.1-3, 20 s) that "
                    "lies on no branch, both ways in speed; mark speeds with none quasi-periodic or chaotic.")
+@click.option("--refine-levels", type=click.IntRange(0, 10), default=None,
+              help="Most levels of the marginal multipliers' re-check, 5 harmonics each [default: 3; 0: none].")
 @click.option("--save", type=click.Path(dir_okay=False), default=None, help="Write the branches (NetCDF).")
 @model_option
 @case_option
 @json_option
-def branches(store_span, gap, speed_range, harmonics, stability_every, seed, save, model, case_file, as_json):
+def branches(store_span, gap, speed_range, harmonics, stability_every, seed, refine_levels, save, model, case_file,
+             as_json):
     """LCO branches in the flight speed with their stability, folds and bifurcations (harmonic balance)."""
     from .io.files import check_writable
 
@@ -361,7 +364,7 @@ def branches(store_span, gap, speed_range, harmonics, stability_every, seed, sav
     inputs = _inputs("branches", case_file, model, {"store_span": None if store_span is None else [store_span],
                                                     "gap_ratio": gap})
     res = _system(inputs).branches(gap_ratio=inputs.gap_ratio, speed_range=speed_range, harmonics=harmonics,
-                                   stability_every=stability_every, seed=seed)
+                                   stability_every=stability_every, seed=seed, refine_levels=refine_levels)
     out = res.to_dict()
     if save:
         _save(res.to_dataset(), inputs, out, save)

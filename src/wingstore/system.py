@@ -413,7 +413,8 @@ class WingStore:
                     flutter_speed=self.flutter_speed_m_s)
 
     def branches(self, *, gap_ratio=None, speed_range: tuple[float, float] = (18.0, 34.0), harmonics: int = 15,
-                 stability: bool = True, stability_every: int = 1, seed: bool = False):
+                 stability: bool = True, stability_every: int = 1, seed: bool = False,
+                 refine_levels: int | None = None):
         """LCO branches in the flight speed with their Floquet stability, folds and bifurcations.
 
         Parameters
@@ -431,6 +432,9 @@ class WingStore:
         seed : bool
             Also continue from every periodic attractor a coarse march finds (speeds 1 m/s apart x
             I.C.1-3; ``wingstore.analysis.seeding``), so the diagram holds the orbits no onset reaches.
+        refine_levels : int, optional
+            Most levels of the marginal multipliers' re-check with 5, 10, … more harmonics (default three;
+            0: none; ``wingstore.analysis.branches.lco_branches``).
 
         Returns
         -------
@@ -448,7 +452,8 @@ class WingStore:
         ds = lco_branches(system.model, system.gap_ratio, (lo, hi), harmonics,
                           plate_nonlinearity=integ.plate_nonlinearity, plate_law_tol=integ.plate_law_tol,
                           max_amplitude_over_h=integ.max_tip_over_h, stability=bool(stability) and every > 0,
-                          stability_every=max(every, 1), seed=seed)
+                          stability_every=max(every, 1), seed=seed,
+                          **({} if refine_levels is None else {"refine_levels": refine_levels}))
         ds.attrs["model"] = self.name
         return Branches(system=system, dataset=ds, harmonics=harmonics)
 
