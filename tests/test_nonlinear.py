@@ -225,6 +225,32 @@ def test_transition_speed_and_jump_on_a_hopf_branch():
     assert transition_speed(r, np.where(r >= 1.45, np.nan, a)) is None  # an undefined top point is no branch
 
 
+def test_up_without_freeplay_extrapolates_from_the_first_sustained_record():
+    """Without freeplay (d = 0) the branch rises from the Hopf point: A = 3 sqrt(U/Uf - 1) on the full report's grid
+    (U/Uf = 0.5 + k/29, decayed records 1e-5 h below Uf) reaches 1 h only at 1.11 Uf.  The report's table
+    (``report.summary.transition_table``) reads Up from every record that does not come to rest
+    (``lco.ONSET_AMPLITUDE``), within one grid step of Uf; the 1-h rule, which must keep a gap's small LCO off
+    the branch, would read 1.086 (its extrapolation clamped at the last speed below 1 h).  With a gap
+    (d = 0.5: a 0.3 h gap-limited LCO below the same branch) the table keeps the 1-h rule."""
+    import xarray as xr
+
+    from wingstore.analysis.lco import transition_speed
+    from wingstore.report.summary import transition_table
+
+    r = 0.5 + np.arange(30) / 29
+    smooth = np.where(r > 1.0, 3 * np.sqrt(np.clip(r - 1.0, 0, None)), 1e-5)
+    gapped = np.where(r > 1.0, smooth, 0.3)
+    n = r.size
+    ds = xr.Dataset({"store_span": ("case", np.full(2 * n, 0.68)), "gap_ratio": ("case", np.repeat([0.0, 0.5], n)),
+                     "ic": ("case", np.full(2 * n, "IC1")), "speed_ratio": ("case", np.tile(r, 2)),
+                     "w_tip_rms_over_h": ("case", np.concatenate([smooth, gapped])),
+                     "status": ("case", np.full(2 * n, "ok"))})
+    up = transition_table(ds)["up_over_uf"]
+    assert abs(float(up.sel(store_span=0.68, gap_ratio=0.0)) - 1.0) <= 1 / 29
+    assert transition_speed(r, smooth) > 1 + 2 / 29  # the 1-h rule on the same records: 1.086
+    assert float(up.sel(store_span=0.68, gap_ratio=0.5)) == transition_speed(r, gapped)
+
+
 def test_poincare_section_of_a_limit_cycle():
     from wingstore.analysis.lco import poincare_points
 

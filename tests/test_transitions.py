@@ -189,22 +189,19 @@ def test_no_large_stable_lco_gives_none():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("gap", [0.5, 1.0])
+@pytest.mark.parametrize("gap", [0.0, 0.5, 1.0])
 def test_continuation_agrees_with_the_march_within_a_grid_step(gap):
     """The paper model at y_s/c = 0.68: Up and the jump from the seeded branches (``path_transitions``, switches
     bisected by marching) against the marched rules (``lco.transition_speed``, ``lco.jump``) on I.C.1 records at
     the full run's U/Uf step (1/29, 10 s each) over 0.9-1.6 Uf.  The marched estimates are known to one grid step
     (docs/conventions.md: the sample on each side of the transition), so the two must agree within ±0.035 U/Uf.
-    d = 0 is not in the check: there the two rules read different things, whatever the record.  The LCO rises
-    continuously from the Hopf point (Uf) and reaches 1 h only at ~1.06 Uf; the march's rule extrapolates its
-    first three large (≥ 1 h) grid points to zero amplitude at 0.93 Uf, below Uf, and so returns its lower bound, the last grid
-    speed below 1 h (1.038: 0.77 h there, settled within ~3 s at a growth of +2.6 1/s; the same 1.038 from
-    10, 20, 40 and 80 s records, and 1.055 on grids of half and a quarter the step), while the continuation's
-    bound is the lowest speed of the stable stretch, the Hopf point: 1.000 (the paper's value).  (~1 minute
-    on 2 cores.)"""
+    At d = 0 the LCO rises continuously from the Hopf point (Uf) and reaches 1 h only at ~1.06 Uf, so the marched
+    rule takes every record that does not come to rest (``lco.branch_amplitude``); with the 1-h threshold of the
+    gapped cases it returned the last grid speed below 1 h (1.038, from 10, 20, 40 and 80 s records alike),
+    against the continuation's Hopf point, 1.000 (the paper's value).  (~1 minute on 2 cores per gap.)"""
     from wingstore.analysis.branches import lco_branches
     from wingstore.analysis.flutter import flutter_speed
-    from wingstore.analysis.lco import jump, transition_speed
+    from wingstore.analysis.lco import branch_amplitude, jump, transition_speed
     from wingstore.config import ModelConfig
     from wingstore.model import build_model
 
@@ -213,7 +210,7 @@ def test_continuation_agrees_with_the_march_within_a_grid_step(gap):
     uf = flutter_speed(model).speed
     ratios = 0.9 + np.arange(22) / 29
     a = np.asarray(tr.march_speeds(cfg, store_span=0.68, gap_ratio=gap)(ratios * uf))
-    up_m, jump_m = transition_speed(ratios, a), jump(ratios, a)
+    up_m, jump_m = transition_speed(ratios, a, large=branch_amplitude(gap)), jump(ratios, a)
     ds = lco_branches(model, gap, (0.9 * uf, 1.6 * uf), 4, starts=("engaged",), stability=False, max_points=80,
                       seed=True, seed_speeds=np.arange(0.9, 1.601, 0.05) * uf, seed_ics=(1,), seed_lyapunov=False)
     res = tr.path_transitions(ds, uf, march=tr.march_speeds(cfg, store_span=0.68, gap_ratio=gap))

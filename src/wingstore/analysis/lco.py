@@ -46,6 +46,7 @@ import scipy.fft
 from .simulate import TimeHistories
 
 __all__ = ["LCOMetrics", "lco_metrics", "dominant_frequency", "transition_speed", "jump", "poincare_points",
+           "LARGE_AMPLITUDE", "ONSET_AMPLITUDE", "branch_amplitude",
            "spectrum", "validity", "MIN_PERIODS", "MAX_TIP_OVER_CHORD", "MAX_TIP_OVER_CHORD_LARGE_DEFLECTION",
            "MAX_STORE_PITCH_DEG", "CLASSES"]
 
@@ -320,6 +321,22 @@ def _named_metrics(hist, transient: float, w_rms: np.ndarray) -> dict:
 #: w_tip rms / h from which an LCO is "large": of the order of the plate thickness, where the von Kármán
 #: stiffening (not the freeplay gap) limits the motion.  Freeplay-limited LCOs below Uf stay well under it here.
 LARGE_AMPLITUDE = 1.0
+
+#: w_tip rms / h from which a record without freeplay (d = 0) is on the supercritical branch.  Without a gap the
+#: system is smooth: below Uf the rest state attracts and there is no small, gap-limited LCO to tell apart, so the
+#: amplitude curve that :func:`transition_speed` extrapolates starts at the first speed whose record does not come
+#: to rest, not at :data:`LARGE_AMPLITUDE` (whose 1 h kept the extrapolation above the speed where the LCO reaches
+#: the plate thickness: 1.05–1.09 Uf on the paper's grid, against the Hopf point at Uf).  Measured on the full
+#: report's d = 0 records (three models, 4 locations × 30 speeds): decayed ones ≤ 2.2e-5 h, those still growing at
+#: the record's end 0.004–2.2 h; any level from 0.02 to 0.1 gives the same readings.
+ONSET_AMPLITUDE = 0.05
+
+
+def branch_amplitude(gap_ratio: float) -> float:
+    """The least w_tip rms / h of a record on the supercritical branch for :func:`transition_speed`:
+    :data:`ONSET_AMPLITUDE` without freeplay (d = 0), :data:`LARGE_AMPLITUDE` with a gap (whose small, gap-limited
+    LCO lies below the branch)."""
+    return ONSET_AMPLITUDE if gap_ratio == 0 else LARGE_AMPLITUDE
 
 
 def transition_speed(speeds: np.ndarray, amplitude: np.ndarray, large: float = LARGE_AMPLITUDE,

@@ -24,7 +24,7 @@ def _close(values, target, tol: float = 1e-6) -> np.ndarray:
 
 def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = None):
     """Up/Uf (section IV.B.1 of the paper) and the jump interval of every (span, gap) from the sweep table."""
-    from ..analysis.lco import jump, transition_speed
+    from ..analysis.lco import branch_amplitude, jump, transition_speed
 
     spans = np.unique(sweep_ds["store_span"].values)
     gaps = np.unique(sweep_ds["gap_ratio"].values)
@@ -41,7 +41,7 @@ def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = Non
             a = sweep_ds["w_tip_rms_over_h"].values[sel]
             if "status" in sweep_ds:  # a diverged record has no LCO amplitude, but it left every bound: large
                 a = np.where(sweep_ds["status"].values[sel] == "diverged", np.inf, a)
-            u = transition_speed(r, a)
+            u = transition_speed(r, a, large=branch_amplitude(d))
             up[i, j] = np.nan if u is None else u
             jj = jump(r, a)
             if jj is not None:
