@@ -171,8 +171,8 @@ def _kind(rho: complex) -> str:
 def _stability(branch: Branch, harmonics: int | None, growth_tol: float, locate: bool, tol: float, max_iter: int,
                every: int = 1, refine: bool = True, levels: int = REFINE_LEVELS):
     """Floquet multipliers at every ``every``-th point (and the last), marginal ones re-checked with more
-    harmonics (``refine``: at most ``levels`` levels, :func:`refined_floquet`); stability changes between analysed points classified and
-    located where the growth crosses ``growth_tol``."""
+    harmonics (``refine``: at most ``levels`` levels, :func:`refined_floquet`); stability changes between analysed
+    points classified and located where the growth crosses ``growth_tol``."""
     t0 = time.perf_counter()
     hb, W = branch.hb, branch.weights
 
