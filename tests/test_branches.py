@@ -289,7 +289,7 @@ def test_harmonic_convergence_is_monotone(model_068, vk_branch_d0):
             br = vk_branch_d0[1]
         else:
             p = wing_problem(model_068, d, plate)
-            # the orbit read is on the segment after point 84 (7.1 → 5.3 CPU-s for 90 points instead of 120)
+            # the orbit read is on the segment after point 84 (90 points, not 120: the test 8.6 → 6.1 s alone)
             br = continue_branch(p, onset(p), 15, (18.0, 34.0), max_points=90)
         y15 = _orbit_on(br, U, first, last)
         hr, yr = _solve_at(br, U, Href, y15)
