@@ -182,8 +182,8 @@ def test_linear_system_branch_is_the_flutter_onset(model_068):
     """With the nonlinear forces switched off (linear spring: d = 0, no von Kármán term) the harmonic
     balance has solutions only at the flutter speed: the branch is the vertical line U = Uf of linear
     oscillations, and every point of it must give the flutter speed and frequency of
-    ``flutter.flutter_speed`` (root-finding on the eigenvalues of Φ, an independent computation).  The
-    issue's 0.1 %; measured 1e-9 (both solve |z| = 1 of the same discrete system; flutter_speed's Brent
+    ``flutter.flutter_speed`` (root-finding on the eigenvalues of Φ, an independent computation).  Required
+    0.1 %; measured 1e-9 (both solve |z| = 1 of the same discrete system; flutter_speed's Brent
     tolerance is 1e-5 m/s)."""
     uf = flutter_speed(model_068)
     ds = lco_branches(model_068, 0.0, plate_nonlinearity=False, harmonics=5, max_points=8, stability=False)
@@ -195,6 +195,40 @@ def test_linear_system_branch_is_the_flutter_onset(model_068):
     assert np.abs(U / uf.speed - 1).max() < 1e-3
     assert np.abs(f / uf.frequency_hz - 1).max() < 1e-3
     assert abs(float(ds.flutter_speed_m_s) - uf.speed) < 1e-9
+
+
+@pytest.mark.parametrize("H, gap, seed", [(4, 0.4, 1), (8, 0.25, 2), (15, 0.6, 3), (6, 5.0, 4), (6, 0.0, 5)])
+def test_contact_integrals_match_quadrature(H, gap, seed):
+    """The freeplay's contact sets (``branches.contact``, compiled): χ^±_p = (1/2π) ∫_{x ≷ ±δ} e^{-ipψ} dψ of a
+    random trigonometric polynomial x of degree H, against the midpoint rule on n = 2^18 points of the indicator
+    (an independent quadrature written here) — cases with up to four contact intervals per edge, none (δ beyond
+    the orbit: χ = 0) and δ = 0 (the two sets complementary).  The midpoint rule errs by at most half a cell per
+    crossing, (π/n)/(2π) = 1/(2n) each; tolerance twice that bound.  x_min, x_max: the extremes refined by Newton,
+    against the fine grid's (its sampling error (Δψ)² |x''|/8 < 1e-8)."""
+    from wingstore.analysis.branches.contact import _contact
+
+    rng = np.random.default_rng(seed)
+    s = (rng.normal(size=H + 1) + 1j * rng.normal(size=H + 1)) / np.arange(1, H + 2)
+    s[0] = 0.2 * s[0].real
+    chp, chm, x_min, x_max = _contact(s, gap, max(256, 16 * (H + 1)), extremes=True)
+    n = 2**18
+    X = np.zeros(n // 2 + 1, complex)
+    X[: H + 1] = n * s * np.exp(1j * np.pi * np.arange(H + 1) / n)  # samples at the midpoints 2π(j + ½)/n
+    x = np.fft.irfft(X, n=n)
+    z = np.exp(-2j * np.pi * (np.arange(n) + 0.5) / n)
+    for chi, inside in ((chp, x > gap), (chm, x < -gap)):
+        crossings = np.count_nonzero(inside != np.roll(inside, 1))
+        zi, power, ref = z[inside], np.ones(np.count_nonzero(inside), complex), np.zeros(2 * H + 1, complex)
+        for q in range(2 * H + 1):  # p = q ≥ 0; χ_{-p} = conj(χ_p) (a real indicator)
+            ref[q] = power.sum() / n
+            power *= zi
+        assert np.abs(chi[2 * H:] - ref).max() <= max(crossings, 1) / n
+        assert np.abs(chi[: 2 * H + 1] - ref[::-1].conj()).max() <= max(crossings, 1) / n
+    assert abs(x_max - x.max()) < 1e-8 and abs(x_min - x.min()) < 1e-8
+    if gap == 0.0:
+        assert abs(chp[2 * H] + chm[2 * H] - 1) < 1e-12  # the two sets cover the period
+    if gap > np.abs(x).max():
+        assert not chp.any() and not chm.any()
 
 
 def test_freeplay_branch_is_homogeneous_in_the_gap(model_068):

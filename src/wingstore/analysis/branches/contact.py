@@ -9,7 +9,11 @@ indicator of each contact region are evaluated in closed form
 
 from __future__ import annotations
 
+import cmath
+import math
+
 import numpy as np
+from numba import njit
 
 __all__ = []
 
@@ -49,51 +53,85 @@ def _contact(s: np.ndarray, gap: float, n_grid: int, extremes: bool = False):
             p = p + step
         ext.append(float(ev(p).real[0]))
     x_max, x_min = (max(ext[0], x.max()), min(ext[1], x.min())) if extremes else (x.max(), x.min())
-    p = np.arange(-2 * H, 2 * H + 1)
-    chis = []
-    for level, sign in ((gap, 1.0), (-gap, -1.0)):
-        g = sign * (x - level)  # > 0 inside the contact region
-        nxt = np.roll(g, -1)
-        idx = np.flatnonzero((g > 0) != (nxt > 0))
-        chi = np.zeros(p.size, complex)
-        if idx.size == 0:
-            if g[0] > 0:
-                chi[2 * H] = 1.0
-            chis.append(chi)
+    chp = np.zeros(4 * H + 1, complex)
+    chm = np.zeros(4 * H + 1, complex)
+    _indicator(x, w, gap, 1.0, chp)
+    _indicator(x, w, -gap, -1.0, chm)
+    return chp, chm, x_min, x_max
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _indicator(x, w, level, sign, chi):
+    """χ_p = (1/2π) ∫_{g > 0} e^{-ipψ} dψ, p = -2H…2H, into ``chi``, where g(ψ) = sign (x(ψ) - level),
+    x(ψ) = Re Σ_k w_k e^{ikψ} (w_0 real, w_k = 2 s_k), sampled on the grid ψ_j = 2πj/n as ``x``.
+
+    Each sign change of g between neighbouring samples brackets one crossing, located by a safeguarded Newton
+    step on the trigonometric polynomial (bisection where Newton leaves the bracket) to 1e-12 rad or
+    |g| ≤ 1e-15 Σ|w|; the contact intervals (entry, exit) between successive crossings are integrated in closed
+    form.  Compiled: the arrays are a few dozen entries, so the NumPy form of the same steps spent almost all of
+    its time in per-call overhead.
+    """
+    n = x.size
+    H = w.size - 1
+    dpsi = 2.0 * np.pi / n
+    tiny = 0.0
+    for k in range(H + 1):
+        tiny += abs(w[k])
+    tiny *= 1e-15
+    for i in range(chi.size):
+        chi[i] = 0.0
+    roots = np.empty(n)
+    up = np.empty(n, dtype=np.bool_)
+    nr = 0
+    for j in range(n):
+        g = sign * (x[j] - level)
+        gn = sign * (x[(j + 1) % n] - level)
+        if (g > 0) == (gn > 0):
             continue
-        # safeguarded Newton in each bracket [ψ_j, ψ_j + Δ] (bisection where Newton leaves it)
-        a = psi[idx]
-        b = a + 2 * np.pi / n_grid
-        ga = g[idx]
-        r = a + (b - a) * ga / (ga - nxt[idx])
-        wk = np.stack([w, 1j * k * w], axis=1)
-        tiny = 1e-15 * np.abs(w).sum()
+        a = 2.0 * np.pi * j / n
+        b = a + dpsi
+        ga = g
+        r = a + (b - a) * ga / (ga - gn)
         for _ in range(40):
-            vd = np.exp(1j * np.outer(r, k)) @ wk
-            gr, dg = sign * (vd[:, 0].real - level), sign * vd[:, 1].real
-            left = (gr > 0) == (ga > 0)
-            a = np.where(left, r, a)
-            ga = np.where(left, gr, ga)
-            b = np.where(left, b, r)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                rn = r - gr / dg
-            bad = ~np.isfinite(rn) | (rn <= a) | (rn >= b)
-            rn = np.where(bad, 0.5 * (a + b), rn)
-            done = (np.abs(rn - r) < 1e-12) | (np.abs(gr) <= tiny)
-            r = np.where(np.abs(gr) <= tiny, r, rn)
-            if done.all():
+            v = 0.0
+            dv = 0.0
+            for k in range(H + 1):
+                c, s = math.cos(k * r), math.sin(k * r)
+                v += w[k].real * c - w[k].imag * s
+                dv -= k * (w[k].real * s + w[k].imag * c)
+            gr, dg = sign * (v - level), sign * dv
+            if (gr > 0) == (ga > 0):
+                a, ga = r, gr
+            else:
+                b = r
+            rn = r - gr / dg
+            if not math.isfinite(rn) or rn <= a or rn >= b:
+                rn = 0.5 * (a + b)
+            done = abs(rn - r) < 1e-12 or abs(gr) <= tiny
+            if abs(gr) > tiny:
+                r = rn
+            if done:
                 break
-        up = nxt[idx] > 0  # entering the region at r
-        # rotate so that the list starts with an entry
-        first = int(np.argmax(up))
-        r, up = np.roll(r, -first), np.roll(up, -first)
-        starts, ends = r[up], r[~up]
-        ends = np.where(ends < starts, ends + 2 * np.pi, ends)
-        # intervals (starts[i], ends[i]): the roots alternate, so the counts match
-        L = ends - starts
-        with np.errstate(divide="ignore", invalid="ignore"):
-            e = (np.exp(-1j * np.outer(p, ends)) - np.exp(-1j * np.outer(p, starts))) / (-1j * p[:, None])
-        e[2 * H] = L
-        chi = e.sum(axis=1) / (2 * np.pi)
-        chis.append(chi)
-    return chis[0], chis[1], x_min, x_max
+        roots[nr] = r
+        up[nr] = gn > 0  # entering the region at r
+        nr += 1
+    if nr == 0:
+        if sign * (x[0] - level) > 0:
+            chi[2 * H] = 1.0
+        return
+    first = 0
+    while not up[first]:
+        first += 1
+    # the crossings alternate: from the first entry, each entry is followed by its exit
+    for i in range(0, nr, 2):
+        start = roots[(first + i) % nr]
+        end = roots[(first + i + 1) % nr]
+        if end < start:
+            end += 2.0 * np.pi
+        chi[2 * H] += end - start
+        for q in range(1, 2 * H + 1):
+            e = (cmath.exp(-1j * q * end) - cmath.exp(-1j * q * start)) / (-1j * q)
+            chi[2 * H + q] += e
+            chi[2 * H - q] += e.conjugate()
+    for i in range(chi.size):
+        chi[i] /= 2.0 * np.pi
