@@ -204,7 +204,8 @@ def test_contact_integrals_match_quadrature(H, gap, seed):
     (an independent quadrature written here) — cases with up to four contact intervals per edge, none (δ beyond
     the orbit: χ = 0) and δ = 0 (the two sets complementary).  The midpoint rule errs by at most half a cell per
     crossing, (π/n)/(2π) = 1/(2n) each; tolerance twice that bound.  x_min, x_max: the extremes refined by Newton,
-    against the fine grid's (its sampling error (Δψ)² |x''|/8 < 1e-8)."""
+    against the fine grid's, which lie inside them by at most its sampling error (Δψ)² max|x''|/8 ≤ (Δψ)² Σ k²|w_k|/8
+    (1e-9 … 1.8e-8 here; measured 1e-12 … 1e-9)."""
     from wingstore.analysis.branches.contact import _contact
 
     rng = np.random.default_rng(seed)
@@ -224,7 +225,8 @@ def test_contact_integrals_match_quadrature(H, gap, seed):
             power *= zi
         assert np.abs(chi[2 * H:] - ref).max() <= max(crossings, 1) / n
         assert np.abs(chi[: 2 * H + 1] - ref[::-1].conj()).max() <= max(crossings, 1) / n
-    assert abs(x_max - x.max()) < 1e-8 and abs(x_min - x.min()) < 1e-8
+    sampling = (2 * np.pi / n) ** 2 * np.sum(np.arange(H + 1) ** 2 * np.abs(np.r_[s[0].real, 2 * s[1:]])) / 8
+    assert -1e-12 <= x_max - x.max() <= sampling and -1e-12 <= x.min() - x_min <= sampling
     if gap == 0.0:
         assert abs(chp[2 * H] + chm[2 * H] - 1) < 1e-12  # the two sets cover the period
     if gap > np.abs(x).max():
