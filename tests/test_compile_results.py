@@ -1,11 +1,14 @@
-"""The compiled march gives bit for bit the records of the kernel before its compile-time changes.
+"""The compiled march gives bit for bit the stored records of the engine: compile-time changes move no arithmetic.
 
 ``tests/data/compile_records.npz`` holds, for the cases below, the march's problem and initial state (every
 array of :class:`~wingstore.analysis.engine.Problem`, its plate law and :class:`~wingstore.analysis.engine.State`)
-and the state the march ended in, as the engine at commit 3d6b57b (before the kernel's compile-time changes)
-produced them; written by running this file as a script with that commit's ``src`` first on ``PYTHONPATH``::
+and the state the march ended in, as the engine of the commit that evaluates the plate force with the rows
+innermost produced them (``wingstore.forcelaws._pair_force``; until then the file held the records of commit
+3d6b57b, before the kernel's compile-time changes, which the rows-innermost law meets within the round-off
+tolerance below: its transposed GEMM sums in another order); written by running this file as a script with that
+commit's ``src`` first on ``PYTHONPATH``::
 
-    PYTHONPATH=<checkout of 3d6b57b>/src python tests/test_compile_results.py --write tests/data/compile_records.npz
+    PYTHONPATH=<checkout>/src python tests/test_compile_results.py --write tests/data/compile_records.npz
 
 The test marches the stored problem (not a model built again: a model build's last bits vary with the BLAS
 threads' timing) with the engine of this checkout.  The compile-time changes moved no arithmetic operation, so
@@ -34,6 +37,8 @@ from wingstore.forcelaws import PlateLaw, plate_law
 
 DATA = Path(__file__).parent / "data" / "compile_records.npz"
 DURATION = 0.25  # [s] simulated: every path of the kernel is taken well within it
+#: the engine the stored records come from
+REFERENCE = "rows-innermost plate force (after 3bc03cf)"
 
 #: theory -> (model preset, plate force on, cases (store span, speed [m/s], gap ratio, initial tip [h])): decaying,
 #: resting on the gap, large-amplitude starts that need Newton's method (two speeds: two linear systems in one
@@ -106,7 +111,7 @@ def reference():
 def test_reference_provenance(reference):
     """The stored problems say where they came from and are this file's cases."""
     info = json.loads(str(reference["provenance"]))
-    assert info["commit"] == "3d6b57b" and info["duration"] == DURATION
+    assert info["commit"] == REFERENCE and info["duration"] == DURATION
     assert info["cases"] == {k: [list(r) for r in v[2]] for k, v in CASES.items()}
 
 
@@ -164,7 +169,7 @@ if __name__ == "__main__":
         arrays |= {f"{theory}/{k}": v for k, v in (_flatten("p.", p) | state).items()}
         engine.march(p, s)
         arrays |= {f"{theory}/end.{k}": np.asarray(getattr(s, k)) for k in _STATE_OUT}
-    info = {"commit": "3d6b57b", "duration": DURATION, "cases": {k: [list(r) for r in v[2]] for k, v in CASES.items()},
+    info = {"commit": REFERENCE, "duration": DURATION, "cases": {k: [list(r) for r in v[2]] for k, v in CASES.items()},
             "written_by": "tests/test_compile_results.py --write, with the commit's src first on PYTHONPATH"}
     np.savez_compressed(sys.argv[2], provenance=np.array(json.dumps(info)), blas_fingerprint=np.array(blas_fingerprint()),
                         **arrays)

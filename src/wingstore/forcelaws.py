@@ -28,7 +28,9 @@ has an indefinite quartic (the eigen-split of its Gram matrix) and a sextic.  Th
 F = ∂V/∂q: for a batch one GEMM per degree with the symmetric matrix of the weighted forms,
 T = η K4, K4 = Pwᵀ diag(λ) Pw (the coefficients ∂V/∂η; fewer products than the two GEMMs
 through the forms for every model here, and one wider BLAS call), and a scatter through ∂η/∂q;
-the sextic likewise with K6 = P6ᵀ diag(μ) P6.  The slaved in-plane motion of the
+the sextic likewise with K6 = P6ᵀ diag(μ) P6.  The batch is evaluated with the rows innermost: q is transposed
+to (mode, row), so the loops over the monomials and the scatter run over the rows at unit stride (vectorised), and
+the GEMM is the transposed product K4ᵀ ηᵀ (:func:`_pair_force`).  The slaved in-plane motion of the
 large-deflection plate adds the kinetic energy T_NL = 2 Σ_m (q̇ᵀ S_m q)², i.e. the mass
 ΔM(q) = 4 Σ_m (S_m q)(S_m q)ᵀ and the generalised inertia force
 
@@ -112,12 +114,13 @@ def plate_law(N: int, Pw=None, lam=None, P6=None, mu=None, tri=None, S=None) -> 
 
 
 def force_work(law, k: int) -> tuple:
-    """Work arrays of :func:`nonlinear_force_rows` for ``k`` rows: the monomial rows, the pair coefficients, the
-    triples and their coefficients."""
+    """Work arrays of :func:`nonlinear_force_rows` for up to ``k`` rows, flat (each call uses the leading part it
+    needs): the monomials and the pair coefficients, the triples and their coefficients, by (monomial, row); the
+    rows' q, q̇, q̈ transposed to (mode, row); the force so transposed, and one row of sums."""
     npair = law.iu.size
     ntri = law.tri.shape[0]
     m = 0 if law.Kq is None else law.Kq.shape[0]
-    return tuple(np.empty((k, c)) for c in (m, npair, ntri, ntri))
+    return tuple(np.empty(c * k) for c in (m, npair, ntri, ntri, 3 * law.N, law.N + 1))
 
 
 def jacobian_work(law) -> tuple:
@@ -145,76 +148,117 @@ def freeplay_slope(x, gap, k):
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def _pair_force(xi, xd, xa, Kq, inertia, N, mono, t, out):
-    """out[:, :N] −= the force of the pair coefficients t = [η | ρ] Kq (the quartic and the inertia).
-
-    The pairs in ``np.triu_indices(N)`` order, walked as i ≤ l (unit-stride loops, no index tables)."""
-    if Kq is None:
-        return
+def _lanes(xi, N, buf, at):
+    """The first N columns of the rows ``xi`` (k, ·) transposed into ``buf[at·N·k:]`` as a (N, k) array."""
     k = xi.shape[0]
-    npair = N * (N + 1) // 2
+    X = buf[at * N * k: (at + 1) * N * k].reshape((N, k))
     for j in range(k):
-        x, row = xi[j], mono[j]
-        p = 0
         for i in range(N):
-            xj = x[i]
-            for l in range(i, N):
-                row[p] = xj * x[l]
-                p += 1
-    if inertia is not None:
-        # ρ_p: the pair products of c_m = qᵀ S_m q̈ + q̇ᵀ S_m q̇ = Σ_p S_m[i, l] ρ_p
-        for j in range(k):
-            x, v, w, row = xi[j], xd[j], xa[j], mono[j]
-            p = npair
-            for i in range(N):
-                row[p] = x[i] * w[i] + v[i] * v[i]
-                p += 1
-                for l in range(i + 1, N):
-                    row[p] = x[i] * w[l] + x[l] * w[i] + 2.0 * v[i] * v[l]
-                    p += 1
-    np.dot(mono, Kq, t)  # ∂V/∂η and the inertia's 4 Σ_m c_m S_m (diagonal pairs halved)
-    for j in range(k):
-        x, tr, o = xi[j], t[j], out[j]
-        p = 0
-        for i in range(N):
-            xj = x[i]
-            acc = 2.0 * tr[p] * xj
-            p += 1
-            for l in range(i + 1, N):
-                c = tr[p]
-                acc += c * x[l]
-                o[l] -= c * xj
-                p += 1
-            o[i] -= acc
+            X[i, j] = xi[j, i]
+    return X
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
-def _sextic_force(xi, K6, tri, zeta, t6, out):
-    """out[:, :N] −= ∂V6/∂q with the coefficients t6 = ζ K6 of the triples."""
+def _add_lanes(O, out):
+    """out[:, :N] += Oᵀ for the (N, k) force ``O`` of k rows."""
+    for j in range(O.shape[1]):
+        for i in range(O.shape[0]):
+            out[j, i] += O[i, j]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+def _pair_force(xi, xd, xa, Kq, inertia, N, work, out):
+    """out[:, :N] += the force of the pair coefficients t = [η | ρ] Kq (the quartic and the inertia): −Σ_p t_p ∂η_p/∂q.
+
+    The rows innermost: q (and with the inertia q̇, q̈) transposed to (mode, row), the monomials formed as
+    (pair, row), their coefficients as one GEMM Kqᵀ [η | ρ]ᵀ, the scatter as (mode, row): every loop over the
+    pairs i ≤ l (``np.triu_indices(N)`` order) runs over the rows at unit stride, where the rows' own loops over
+    i ≤ l run 1 to N times each (64 rows of the von Kármán law, called from Python: 29.3 µs with those, 22.8 µs
+    so; ``docs/validation.md``, engine section)."""
+    if Kq is None:
+        return
+    mono, t, _, _, xT, oT = work
+    k = xi.shape[0]
+    npair = N * (N + 1) // 2
+    X = _lanes(xi, N, xT, 0)
+    E = mono[: Kq.shape[0] * k].reshape((Kq.shape[0], k))
+    p = 0
+    for i in range(N):
+        for l in range(i, N):
+            for j in range(k):
+                E[p, j] = X[i, j] * X[l, j]
+            p += 1
+    if inertia is not None:
+        # ρ_p: the pair products of c_m = qᵀ S_m q̈ + q̇ᵀ S_m q̇ = Σ_p S_m[i, l] ρ_p
+        V = _lanes(xd, N, xT, 1)
+        A = _lanes(xa, N, xT, 2)
+        for i in range(N):
+            for j in range(k):
+                E[p, j] = X[i, j] * A[i, j] + V[i, j] * V[i, j]
+            p += 1
+            for l in range(i + 1, N):
+                for j in range(k):
+                    E[p, j] = X[i, j] * A[l, j] + X[l, j] * A[i, j] + 2.0 * V[i, j] * V[l, j]
+                p += 1
+    T = t[: npair * k].reshape((npair, k))
+    np.dot(Kq.T, E, T)  # ∂V/∂η and the inertia's 4 Σ_m c_m S_m (diagonal pairs halved)
+    O = oT[: N * k].reshape((N, k))
+    acc = oT[N * k: (N + 1) * k]
+    for i in range(N):
+        for j in range(k):
+            O[i, j] = 0.0
+    p = 0
+    for i in range(N):
+        for j in range(k):
+            acc[j] = 2.0 * T[p, j] * X[i, j]
+        p += 1
+        for l in range(i + 1, N):
+            for j in range(k):
+                c = T[p, j]
+                acc[j] += c * X[l, j]
+                O[l, j] -= c * X[i, j]
+            p += 1
+        for j in range(k):
+            O[i, j] -= acc[j]
+    _add_lanes(O, out)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
+def _sextic_force(xi, K6, tri, N, work, out):
+    """out[:, :N] −= ∂V6/∂q with the coefficients t6 = ζ K6 of the triples (rows innermost, as :func:`_pair_force`)."""
     if K6 is None:
         return
+    _, _, zeta, t6, xT, oT = work
     k = xi.shape[0]
     ntri = tri.shape[0]
-    for j in range(k):
-        for r in range(ntri):
-            zeta[j, r] = xi[j, tri[r, 0]] * xi[j, tri[r, 1]] * xi[j, tri[r, 2]]
-    np.dot(zeta, K6, t6)  # ∂V/∂ζ
-    for j in range(k):
-        for r in range(ntri):
-            a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
-            w = t6[j, r]
-            out[j, a] -= w * xi[j, b] * xi[j, c]
-            out[j, b] -= w * xi[j, a] * xi[j, c]
-            out[j, c] -= w * xi[j, a] * xi[j, b]
+    X = _lanes(xi, N, xT, 0)
+    Z = zeta[: ntri * k].reshape((ntri, k))
+    for r in range(ntri):
+        a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
+        for j in range(k):
+            Z[r, j] = X[a, j] * X[b, j] * X[c, j]
+    T6 = t6[: ntri * k].reshape((ntri, k))
+    np.dot(K6.T, Z, T6)  # ∂V/∂ζ
+    O = oT[: N * k].reshape((N, k))
+    for i in range(N):
+        for j in range(k):
+            O[i, j] = 0.0
+    for r in range(ntri):
+        a, b, c = tri[r, 0], tri[r, 1], tri[r, 2]
+        for j in range(k):
+            w = T6[r, j]
+            O[a, j] -= w * X[b, j] * X[c, j]
+            O[b, j] -= w * X[a, j] * X[c, j]
+            O[c, j] -= w * X[a, j] * X[b, j]
+    _add_lanes(O, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
 def add_plate_force(xi, xd, xa, law, out, work):
     """out[:, :N] += the plate's nonlinear generalised force −∂V/∂q + f_I for the rows q = xi[:, :N] with
     velocities ``xd`` and accelerations ``xa`` (used by the inertia part only); ``work`` from :func:`force_work`."""
-    mono, t, zeta, t6 = work
-    _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, mono, t, out)
-    _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
+    _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, work, out)
+    _sextic_force(xi, law.K6, law.tri, law.N, work, out)
 
 
 @njit(cache=True, nogil=True, error_model="numpy", no_cfunc_wrapper=True)
@@ -382,9 +426,8 @@ def nonlinear_force_rows(xi, xd, xa, a, gaps, law, k_s, literal, has_plate, has_
         for i in range(nd):
             out[j, i] = 0.0
     if has_plate:  # add_plate_force's two parts called here directly (one level less to compile)
-        mono, t, zeta, t6 = work
-        _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, mono, t, out)
-        _sextic_force(xi, law.K6, law.tri, zeta, t6, out)
+        _pair_force(xi, xd, xa, law.Kq, law.inertia, law.N, work, out)
+        _sextic_force(xi, law.K6, law.tri, law.N, work, out)
     if has_spring:  # the stores' freeplay springs, one after the other (eq 20 per store)
         for j in range(k):
             for st in range(a.shape[1]):

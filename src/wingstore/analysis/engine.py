@@ -268,7 +268,6 @@ def advance(p, s, units, max_steps, work, jwork, cycles=None):
     gg = np.empty((L, S))
     fk = np.empty((L, nd))
     act = np.empty(L, dtype=np.int64)
-    mono, tq, z6, t6 = work
     bd = np.empty((L, nd))
     bv = np.empty((L, nd))
     ba = np.empty((L, nd))
@@ -365,7 +364,7 @@ def advance(p, s, units, max_steps, work, jwork, cycles=None):
                 if cycles is not None:
                     tc = _tick(cycles, stage[1], tc)
                 nonlinear_force_rows(q[:k], qv[:k], qa[:k], ag[:k], gg[:k], p.law, p.k_s, p.literal, p.has_plate,
-                                     p.has_spring, fk[:k], (mono[:k], tq[:k], z6[:k], t6[:k]))
+                                     p.has_spring, fk[:k], work)
                 if cycles is not None:
                     tc = _tick(cycles, stage[2], tc)
                 kk = 0
