@@ -125,6 +125,48 @@ def test_a_switch_on_the_lower_branch_itself_is_where_it_crosses_large():
     assert s.how == "bisection (march)" and s.low - 1e-9 <= 20.5 <= s.high + 1e-9, s
 
 
+
+def _two_attractors():
+    """A small stable branch (0.5 h, 18-26 m/s) and a large one (4 h, 18-30 m/s), I.C.1 records at 20 m/s (small)
+    and 25 m/s (large): the march decides the switch between them."""
+    U = np.linspace(18.0, 30.0, 121)
+    ds = _dataset([(U[U <= 26.0], np.full(int((U <= 26.0).sum()), 0.5), 0, "left the speed range"),
+                   (U, np.full(U.size, 4.0), 0, "left the speed range")])
+    return _with_records(ds, [20.0, 25.0], [0, 1], [0.5, 4.0])
+
+
+@pytest.mark.parametrize("hover", [False, True])
+def test_a_round_off_sensitive_switch_is_given_the_interval_its_copies_span(hover):
+    """The round-off check of a bisected switch (``copies``): perturbed copies of the march re-read the bracket's
+    ends, the bisection's first round and the records.  Where the march reads small below 22 and large above 23 m/s
+    and in between a side that the perturbation decides (an aperiodic motion hovering at 1 h, as the paper model's
+    at y_s/c = 0.68, d = 1.5 between 1.10 and 1.15 Uf), the switch is known only to lie between the first-round
+    speeds around that window (bisection from 20 to 25 m/s: 21.67 and 23.33 m/s), and the Transition says so, its
+    value the interval's middle; a clean switch (22.3 m/s, no reading perturbation-dependent) keeps its bracket."""
+    asked = []
+
+    def march(us, perturbation=None):
+        u = np.asarray(us, float)
+        e = np.zeros(u.size) if perturbation is None else np.asarray(perturbation, float)
+        asked.append(perturbation is not None)
+        if not hover:
+            return np.where(u < 22.3, 0.5, 4.0)
+        # inside [22, 23]: large or small by a pseudo-random function of the speed and the perturbation
+        side = np.mod(10.0 * u + 0.37e12 * e, 2.0) < 1.0
+        return np.where(u < 22.0, 0.5, np.where(u > 23.0, 4.0, np.where(side, 4.0, 0.5)))
+
+    sw = tr.march_path(_two_attractors(), 20.0, march=march, tol=0.002, copies=4)[1][0]
+    assert any(asked) and not all(asked)  # the bisection and one batch of copies
+    if hover:
+        assert sw.how == "bisection (march), round-off sensitive", sw
+        assert sw.low == pytest.approx(20.0 + 5.0 * 2 / 6) and sw.high == pytest.approx(20.0 + 5.0 * 4 / 6), sw
+        assert sw.value == pytest.approx(0.5 * (sw.low + sw.high))
+    else:
+        assert sw.how == "bisection (march)" and sw.low <= 22.3 <= sw.high, sw
+        assert sw.high - sw.low <= 0.002 * 20.0 + 1e-9
+    plain = tr.march_path(_two_attractors(), 20.0, march=lambda us: march(us), tol=0.002)[1][0]  # copies=0
+    assert plain.how == "bisection (march)" and plain.high - plain.low <= 0.002 * 20.0 + 1e-9
+
 @pytest.mark.parametrize("every", [1, 7])
 def test_folds_end_the_stable_stretches(every):
     """The S-curve's large stable stretch ends at the lower fold (Up = 22 m/s, exactly: the fold is located) and

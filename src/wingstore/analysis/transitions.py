@@ -40,7 +40,9 @@ form the small set reached from the lowest speed; the jump is its upper end, pro
 LCO exists just above it (else no jump is found).  Along the march's path (:func:`march_path`) a switch whose
 small stable stretch ends (a fold, a loss of stability) is not placed at that end when a march is given: past it
 the march may be on an attractor that no periodic branch point represents, so the switch is marched between the
-two marched records.
+two marched records.  A switch so bisected is marched again from perturbed copies of the initial condition
+(``copies``), and where they disagree about the side it is given the interval they span, not the bisection's
+bracket (:func:`march_path`): which side an aperiodic record near 1 h reads is decided by the last bits.
 
 β(0) threshold
 --------------
@@ -347,14 +349,19 @@ def seeded_wing_branches(model, gap_ratio: float, speed_range, seed_speeds, harm
 
 def march_speeds(config, *, store_span: float, gap_ratio: float, ic: int = 1, duration: float = 10.0):
     """The ``march`` callable of :func:`march_path` for the wing: w_tip rms / h (``wingstore.analysis.lco``, the
-    sweep's metric) of records from the paper's I.C. ``ic`` at the given speeds [m/s], marched in one batch."""
+    sweep's metric) of records from the paper's I.C. ``ic`` at the given speeds [m/s], marched in one batch;
+    ``perturbation`` (one per speed) scales the initial condition by 1 + it (the round-off check's copies)."""
     from ..config import Case, InitialCondition
     from .lco import lco_metrics
     from .simulate import simulate
 
-    def march(speeds):
-        cases = [Case(store_span=store_span, speed=float(u), gap_ratio=gap_ratio, ic=InitialCondition.paper(ic))
-                 for u in speeds]
+    base = InitialCondition.paper(ic)
+
+    def march(speeds, perturbation=None):
+        eps = np.zeros(len(speeds)) if perturbation is None else np.asarray(perturbation, float)
+        ics = [base if e == 0 else replace(base, tip_over_h=base.tip_over_h * (1 + e),
+                                           beta_deg=base.beta_deg * (1 + e)) for e in eps]
+        cases = [Case(store_span=store_span, speed=float(u), gap_ratio=gap_ratio, ic=c) for u, c in zip(speeds, ics)]
         return lco_metrics(simulate(cases, config=config, duration=duration)).w_tip_rms_over_h
 
     return march
@@ -455,7 +462,8 @@ def _branch_bracket(ds, lower, upper, gap: float):
 
 
 def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: float = LARGE_AMPLITUDE,
-               tol: float = 0.002, per_round: int = 5, max_rounds: int = 3):
+               tol: float = 0.002, per_round: int = 5, max_rounds: int = 3, copies: int = 0,
+               factor: float = 3.0):
     """The attractor a march from ``ic`` reaches at each speed, from the seeded branches' marched records
     (``lco_branches(..., seed=True)``: dimension ``marched``) and the branches between them.
 
@@ -479,6 +487,21 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
     of a march from ``ic`` at those speeds, when given, narrows it by bisection (``per_round`` speeds a round, at
     most ``max_rounds`` rounds, until narrower than ``tol`` × ``flutter_speed``), each speed counted on the side
     whose amplitude it is nearer (in log).
+
+    Round-off check of a bisected switch (``copies`` > 0, with a ``march`` that takes ``perturbation``).  Where
+    I.C.1's march is aperiodic or passes near a basin boundary, which side of ``large`` a record reads can change
+    with the last bits of the arithmetic, so the bisection's bracket (±``tol``) is not what the switch is known to:
+    measured on the wing, the paper model at y_s/c = 0.68, d = 1.5 (records of 0.95 and 0.98 h at 1.05 and
+    1.10 Uf, aperiodic), three full runs that differ only in the engine's order of arithmetic placed the switch at
+    1.110, 1.056 and 1.113 Uf, each with a bracket of ±0.001.  So each bisected switch is marched again from
+    ``copies`` initial conditions that differ from the record's by relative perturbations of 0, 1e-12, 2e-12, …
+    (:data:`ROUNDOFF_PERTURBATION`), in one batch: at the final bracket's two ends, at the bisection's first-round
+    speeds, and at the two records and their neighbours whose amplitudes lie within ``factor`` of ``large`` (the
+    jump rule's threefold change: records nearer the threshold than that, contiguous with the switch).  The switch
+    is known to lie above the highest speed up to which every reading (copies and bisection) is on the lower side,
+    and below the lowest from which every reading is on the upper side.  When that interval is wider than the
+    bracket, the :class:`Transition` takes it, its middle as the value (``how`` "bisection (march), round-off
+    sensitive"); else the bracket stands.
 
     Returns (records, switches): records [(speed, amplitude, branch)] by speed and, between records i and i+1 on
     different attractors, ``switches[i]`` a :class:`Transition` of the switch speed [m/s].
@@ -512,15 +535,13 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
             # an attractor that no branch point represents (a torus past a Neimark-Sacker point, chaos, a small
             # motion about the gap), and below it the lower branch itself may cross `large`
             lo, hi, how = u1, u2, "between marched speeds"
-        if march is not None and hi - lo > tol * flutter_speed:
+        bisected = march is not None and hi - lo > tol * flutter_speed
+        if bisected:
+            first = None
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
-                aa = np.nan_to_num(np.asarray(march(us), float))
-                if (a1 < large) != (a2 < large):  # across `large`: the side is the class
-                    near2 = (aa >= large) == (a2 >= large)
-                else:
-                    near2 = np.abs(np.log((aa + 1e-3) / (a2 + 1e-3))) < np.abs(np.log((aa + 1e-3) / (a1 + 1e-3)))
-                k2 = np.flatnonzero(near2)
+                first = us if first is None else first
+                k2 = np.flatnonzero(_upper_side(march(us), a1, a2, large))
                 if k2.size:
                     hi = float(us[k2[0]])
                     lo = float(us[k2[0] - 1]) if k2[0] > 0 else lo
@@ -529,13 +550,62 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
                 how = "bisection (march)"
                 if hi - lo <= tol * flutter_speed:
                     break
+            if copies > 0:
+                lo, hi, how = _roundoff_check(recs, i, lo, hi, first, march, copies, large, factor)
         switches[i] = Transition(value=0.5 * (lo + hi) if how not in ("fold", "stability", "onset") else hi,
                                  low=lo, high=hi, how=how)
     return recs, switches
 
 
+#: relative perturbation of the initial condition between the copies of :func:`march_path`'s round-off check:
+#: far above the round-off of one step (1e-16) and far below any physical change of the initial condition
+ROUNDOFF_PERTURBATION = 1e-12
+
+
+def _upper_side(amplitudes, a1: float, a2: float, large: float) -> np.ndarray:
+    """Which marched amplitudes lie on the side of the upper record (amplitude a2) of a switch from a1: across
+    ``large`` the class, else the nearer amplitude in log."""
+    aa = np.nan_to_num(np.asarray(amplitudes, float))
+    if (a1 < large) != (a2 < large):
+        return (aa >= large) == (a2 >= large)
+    return np.abs(np.log((aa + 1e-3) / (a2 + 1e-3))) < np.abs(np.log((aa + 1e-3) / (a1 + 1e-3)))
+
+
+def _roundoff_check(recs, i: int, lo: float, hi: float, first, march, copies: int, large: float, factor: float):
+    """The round-off check of the switch between records i and i+1 bisected to [lo, hi] (:func:`march_path`;
+    ``first`` the speeds of the bisection's first round): (lo, hi, how), widened to the interval where perturbed
+    copies of the march disagree about the side."""
+    how = "bisection (march)"
+    (u1, a1, _), (u2, a2, _) = recs[i], recs[i + 1]
+    near = lambda a: large / factor <= a <= large * factor  # noqa: E731
+    speeds = [lo, hi, u1, u2, *first]
+    j = i - 1
+    while j >= 0 and near(recs[j][1]) and near(recs[j + 1][1]):
+        speeds.append(recs[j][0])
+        j -= 1
+    j = i + 2
+    while j < len(recs) and near(recs[j][1]) and near(recs[j - 1][1]):
+        speeds.append(recs[j][0])
+        j += 1
+    speeds = np.array(sorted(set(speeds)))
+    eps = ROUNDOFF_PERTURBATION * np.arange(int(copies))
+    us = np.repeat(speeds, eps.size)
+    upper = _upper_side(march(us, perturbation=np.tile(eps, speeds.size)), a1, a2, large).reshape(speeds.size, -1)
+    all_low, all_up = ~upper.any(axis=1), upper.all(axis=1)
+    all_up[speeds == lo] = False  # the bisection's own readings: lo on the lower side, hi on the upper
+    all_low[speeds == hi] = False
+    # below the switch every reading lower, above it every reading upper: the speeds where that holds
+    n_low = int(np.argmin(all_low)) if not all_low.all() else speeds.size  # leading all-lower speeds
+    n_up = int(np.argmin(all_up[::-1])) if not all_up.all() else speeds.size  # trailing all-upper speeds
+    low = float(speeds[n_low - 1]) if n_low else float(speeds[0])
+    high = float(speeds[speeds.size - n_up]) if n_up else float(speeds[-1])
+    if low >= lo and high <= hi:
+        return lo, hi, how
+    return min(lo, low), max(hi, high), "bisection (march), round-off sensitive"
+
+
 def path_transitions(ds, flutter_speed: float, ic: str = "IC1", march=None, large: float = LARGE_AMPLITUDE,
-                     fit_span: float = 2 / 29, factor: float = 3.0, tol: float = 0.002) -> dict:
+                     fit_span: float = 2 / 29, factor: float = 3.0, tol: float = 0.002, copies: int = 0) -> dict:
     """Up and the jump [m/s] by the marched rules (``wingstore.analysis.lco``, docs/conventions.md) applied to
     the continuous path of :func:`march_path` instead of a grid.
 
@@ -547,10 +617,10 @@ def path_transitions(ds, flutter_speed: float, ic: str = "IC1", march=None, larg
       its uncertainty.
     * The jump: the first switch onto an amplitude ≥ ``large`` and ≥ ``factor`` times the one before.
 
-    ``tol`` and ``march``: as :func:`march_path`.  Returns {"up": Transition, "jump": Transition, "records": ...,
+    ``tol``, ``march`` and ``copies`` (the round-off check of each bisected switch): as :func:`march_path`.  Returns {"up": Transition, "jump": Transition, "records": ...,
     "switches": ...} (speeds in m/s).
     """
-    recs, sw = march_path(ds, flutter_speed, ic, march, large, tol=tol)
+    recs, sw = march_path(ds, flutter_speed, ic, march, large, tol=tol, copies=copies, factor=factor)
     out = {"records": recs, "switches": sw}
     jump = Transition(value=None, how="no jump onto a large LCO")
     for i in range(len(recs) - 1):

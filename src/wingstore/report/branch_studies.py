@@ -67,7 +67,8 @@ def _branch_case(cfg: ModelConfig, span: float, gap: float, uf: float, p: "Plan"
     res = None
     if transitions:
         t = path_transitions(ds, uf, march=march_speeds(cfg, store_span=span, gap_ratio=gap,
-                                                        duration=p.sweep.duration), tol=p.transition_tol)
+                                                        duration=p.sweep.duration), tol=p.transition_tol,
+                             copies=p.roundoff_copies)
         res = {k: t[k].scaled(1.0 / uf) for k in ("up", "jump")}
     return ds, res
 
@@ -139,7 +140,8 @@ def transition_dataset(trans: dict, beta0: dict, config: ModelConfig):
                  f"{name}_low": (dims, lo, {"units": "1", "long_name": f"lower end of the interval of {label}"}),
                  f"{name}_high": (dims, hi, {"units": "1", "long_name": f"upper end of the interval of {label}"}),
                  f"{name}_how": (dims, how, {"units": "1", "long_name": f"what fixes {label} (fold, stability, "
-                                                                         "onset, bisection (march), extrapolated) "
+                                                                         "onset, bisection (march) [round-off "
+                                                                         "sensitive], extrapolated) "
                                                                          "or why none was found"})}
     bg = np.array(sorted(beta0), float)
     bv = np.array([np.nan if beta0[d].value is None else beta0[d].value for d in bg])

@@ -50,6 +50,9 @@ class Plan:
     seed_step: float = 0.05
     seed_duration: float = 20.0  #: [s] of each seeding record (its last quarter is classified)
     transition_tol: float = 0.002  #: U/Uf: the switches between attractors bisected by marching to this
+    #: perturbed copies of I.C.1 that re-march each bisected switch (``analysis.transitions.march_path``'s round-off
+    #: check; 0: none)
+    roundoff_copies: int = 4
     beta0_tol: float = 0.01  #: [deg]: the beta(0) threshold bisected by marching to this
     #: the paper's truncations of the static study (in-plane modes mxy; 200 is the paper model's)
     static_mxy: tuple = (50, 200, 800)
