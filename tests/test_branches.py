@@ -288,6 +288,36 @@ def test_trivial_multiplier_is_one(model_068):
     assert floquet_multipliers(br.hb, br.points[-1].y).trivial_error > 1e-5
 
 
+
+def _nearest(a, b) -> float:
+    """The largest distance from a multiplier of ``a`` to the nearest of ``b``, relative to max(1, |ρ|)."""
+    return max(float(np.abs(b - x).min()) / max(1.0, abs(x)) for x in a)
+
+
+def test_half_wave_symmetric_orbits_split_hill_by_parity(vk_branch_d0, section_branch, ld_branches, monkeypatch):
+    """A half-wave symmetric orbit (odd harmonics only) has a Jacobian of even harmonics only, so its Hill matrices
+    are block diagonal in the parity of the harmonic (``floquet._eig``).  Where its even harmonics are zero (the
+    von Kármán branch at d = 0, H = 15; the typical section's branch about the centred gap, with the exact contact
+    integrals; the large-deflection plate at d = 0, with its velocity and acceleration columns) the two blocks are
+    solved apart, and the multipliers equal those of the whole matrix (``PARITY_TOL`` below zero forces it) to
+    round-off: 1e-9 of max(1, |ρ|), the trivial one included; measured 1e-12 … 1.3e-11.  An orbit with even
+    harmonics (the large-deflection branch at d = 0.5, engaged on one gap edge) is not split."""
+    import wingstore.analysis.floquet as fq
+
+    cases = [(vk_branch_d0[1], True), (section_branch[1], True), (ld_branches[0.0], True), (ld_branches[0.5], False)]
+    for br, symmetric in cases:
+        pt = br.points[len(br.points) // 2]
+        X = br.hb.xi(pt.y)
+        assert (np.abs(X[0::2]).max() <= 1e-12 * np.abs(X).max()) == symmetric  # the orbits are what they say
+        a = floquet_multipliers(br.hb, pt.y)
+        with monkeypatch.context() as m:
+            m.setattr(fq, "PARITY_TOL", -1.0)
+            b = floquet_multipliers(br.hb, pt.y)
+        assert a.parity_split == symmetric and not b.parity_split
+        assert a.rho.size == b.rho.size
+        assert max(_nearest(a.rho, b.rho), _nearest(b.rho, a.rho)) <= 1e-9
+        assert abs(a.rho[a.trivial] - b.rho[b.trivial]) <= 1e-9
+
 def test_shifted_copies_of_the_trivial_multiplier_are_not_multipliers(model_068):
     """At a low truncation the phase shift moved by one harmonic (μ = e^{∓iθ}) is perturbed off the unit circle but
     stays centred: on the Hopf-started branch at y_s/c = 0.68, d = 0.5, H = 4, at 25.79 m/s, it read ρ = 0.995

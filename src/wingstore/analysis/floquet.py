@@ -58,6 +58,12 @@ centred (measured: |μ| = 1 - 3.5e-5 at j = ±1, centroid 0.14–0.48, so ρ = 0
 ρ = 1.006, +0.052 1/s, at H = 15), so they are recognised by their eigenvector instead
 (:func:`_trivial_copies`) and dropped: an autonomous orbit has one trivial multiplier.
 
+Half-wave symmetric orbits.  An orbit with odd harmonics only (x(φ + π) = -x(φ): d = 0, or crossing both gap
+edges alike) has a Jacobian of even harmonics only, so the two matrices are block diagonal in the parity of the
+harmonic and the eigenproblem is solved as its two blocks (:func:`_eig`, when their coupling is at round-off):
+measured, the multipliers equal those of the whole matrix to 1e-12 … 1.3e-11, at 0.40 against 0.88 s per point at
+y_s/c = 0.68, d = 0, H = 15.
+
 Measured alternatives.  (1) N-step shooting with N = round(2π/θ) (the monodromy of
 the tangent maps along the HB orbit): phase mismatch 0.006–0.023 rad on the wing,
 trivial multiplier off by 2e-3 … 0.23 and the critical ones by 5–25 % (e.g. -2.81 vs
@@ -175,6 +181,8 @@ class FloquetResult:
     levels: tuple = ()
     #: two successive levels agreed (always True when not refined)
     converged: bool = True
+    #: the Hill matrices split into their even- and odd-harmonic blocks (a half-wave symmetric orbit, :func:`_eig`)
+    parity_split: bool = False
 
     @property
     def refined(self) -> bool:
@@ -242,8 +250,7 @@ def floquet_multipliers(hb, y: np.ndarray, harmonics: int | None = None) -> Floq
     # b_k = i(r_k - r_-k); columns a_l = ½(c_l + c_-l), b_l = ½ i(c_-l - c_l).  Both maps are real.
     Ar = _real_basis(Am, Hs).reshape(nk * ns, nk * ns)
     Br = _real_basis(Bm, Hs).reshape(nk * ns, nk * ns)
-    M = sla.lu_solve(sla.lu_factor(Br, check_finite=False), Ar, check_finite=False)
-    mu, Vr = sla.eig(M, check_finite=False, overwrite_a=True)
+    mu, Vr, split = _eig(Ar, Br, Hs, ns)
     V = _complex_basis(Vr.reshape(nk, ns, -1), Hs)  # (nk, ns, modes): complex harmonics k = -Hs…Hs
     w = np.sum(np.abs(V) ** 2, axis=1)  # (nk, modes)
     w = w / w.sum(axis=0)
@@ -269,7 +276,52 @@ def floquet_multipliers(hb, y: np.ndarray, harmonics: int | None = None) -> Floq
     srt = np.argsort(-np.abs(rho), kind="stable")
     return FloquetResult(rho=rho[srt], mu=mu_r[srt], exponent=logmu[srt] / sy.dt, centroid=cen_r[srt],
                          trivial=int(np.flatnonzero(srt == triv)[0]), theta=float(theta), dt=float(sy.dt),
-                         harmonics=Hs, balance_harmonics=H)
+                         harmonics=Hs, balance_harmonics=H, parity_split=split)
+
+
+#: coupling between the even- and odd-harmonic blocks of the Hill matrices, relative to their largest entry, below
+#: which :func:`_eig` solves the two blocks apart: far above the round-off that a half-wave symmetric orbit leaves
+#: there (~1e-16) and far below any coupling that could move a multiplier by what a stability verdict reads
+PARITY_TOL = 1e-12
+
+
+def _eig(Ar: np.ndarray, Br: np.ndarray, Hs: int, ns: int):
+    """Eigenvalues and eigenvectors of M = Br⁻¹ Ar (real basis, Hs harmonics, ns states per harmonic), and whether
+    they were found from its even- and odd-harmonic blocks apart.
+
+    A half-wave symmetric orbit, x(φ + π) = -x(φ) (odd harmonics only: the orbits about ξ = 0 of a law that is odd
+    in the displacements and rates — the cubic and large-deflection plates, a freeplay spring with its gap
+    centred, at d = 0 and on the branches that cross both gap edges alike), has a Jacobian J(m(φ)) even in the
+    motion, so of even harmonics only: the blocks J̃_{k-l} of the Hill matrices vanish for k - l odd, and both
+    matrices are block diagonal in the parity of the harmonic (the real basis keeps it: a_k, b_k combine k and
+    -k).  Their eigenpairs are then those of the two blocks, each of about half the order, at about a quarter of
+    the cost of the whole; each multiplier appears in both (its copies shifted by one harmonic), and the
+    representatives are chosen from all of them as before.  The split is taken only when the coupling between the
+    blocks is below :data:`PARITY_TOL` of the matrices' largest entry, i.e. round-off, so the eigenpairs are
+    those of the whole matrix to round-off.
+    """
+    k = (np.arange(2 * Hs + 1) + 1) // 2  # the harmonic of each real-basis block: 0, a_1, b_1, a_2, b_2, ...
+    st = np.arange(ns)
+    idx = [(np.flatnonzero(k % 2 == q)[:, None] * ns + st).ravel() for q in (0, 1)]
+    ie, io = idx
+    scale = max(float(np.abs(Ar).max()), float(np.abs(Br).max()))
+    coupling = max(float(np.abs(X[np.ix_(a, b)]).max()) for X in (Ar, Br) for a, b in ((ie, io), (io, ie)))
+    if coupling > PARITY_TOL * scale:
+        M = sla.lu_solve(sla.lu_factor(Br, check_finite=False), Ar, check_finite=False)
+        mu, Vr = sla.eig(M, check_finite=False, overwrite_a=True)
+        return mu, Vr, False
+    n = Ar.shape[0]
+    mu = np.empty(n, complex)
+    Vr = np.zeros((n, n), complex)
+    j = 0
+    for ix in idx:
+        sub = np.ix_(ix, ix)
+        M = sla.lu_solve(sla.lu_factor(Br[sub], check_finite=False), Ar[sub], check_finite=False)
+        m, V = sla.eig(M, check_finite=False, overwrite_a=True)
+        mu[j: j + m.size] = m
+        Vr[ix, j: j + m.size] = V
+        j += m.size
+    return mu, Vr, True
 
 
 #: overlap (|cos| of the angle) with the phase-shift vector shifted by j harmonics above which a representative with
