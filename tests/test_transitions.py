@@ -142,7 +142,8 @@ def test_a_round_off_sensitive_switch_is_given_the_interval_its_copies_span(hove
     and in between a side that the perturbation decides (an aperiodic motion hovering at 1 h, as the paper model's
     at y_s/c = 0.68, d = 1.5 between 1.10 and 1.15 Uf), the switch is known only to lie between the first-round
     speeds around that window (bisection from 20 to 25 m/s: 21.67 and 23.33 m/s), and the Transition says so, its
-    value the interval's middle; a clean switch (22.3 m/s, no reading perturbation-dependent) keeps its bracket."""
+    value the bisection's own (inside the window); a clean switch (22.3 m/s, no reading perturbation-dependent)
+    keeps its bracket."""
     asked = []
 
     def march(us, perturbation=None):
@@ -160,7 +161,8 @@ def test_a_round_off_sensitive_switch_is_given_the_interval_its_copies_span(hove
     if hover:
         assert sw.how == "bisection (march), round-off sensitive", sw
         assert sw.low == pytest.approx(20.0 + 5.0 * 2 / 6) and sw.high == pytest.approx(20.0 + 5.0 * 4 / 6), sw
-        assert sw.value == pytest.approx(0.5 * (sw.low + sw.high))
+        plain = tr.march_path(_two_attractors(), 20.0, march=lambda us: march(us), tol=0.002)[1][0]
+        assert sw.value == plain.value and 22.0 <= sw.value <= 23.0  # the bisection's, unchanged by the check
     else:
         assert sw.how == "bisection (march)" and sw.low <= 22.3 <= sw.high, sw
         assert sw.high - sw.low <= 0.002 * 20.0 + 1e-9

@@ -500,8 +500,10 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
     jump rule's threefold change: records nearer the threshold than that, contiguous with the switch).  The switch
     is known to lie above the highest speed up to which every reading (copies and bisection) is on the lower side,
     and below the lowest from which every reading is on the upper side.  When that interval is wider than the
-    bracket, the :class:`Transition` takes it, its middle as the value (``how`` "bisection (march), round-off
-    sensitive"); else the bracket stands.
+    bracket, the :class:`Transition` takes it as [``low``, ``high``] (``how`` "bisection (march), round-off
+    sensitive"), the value staying the bisection's (the middle of its bracket: the middle of the wider interval
+    would move with where the first round's speeds happen to fall around the bracket, by up to 0.02 U/Uf on the
+    wing); else the bracket stands.
 
     Returns (records, switches): records [(speed, amplitude, branch)] by speed and, between records i and i+1 on
     different attractors, ``switches[i]`` a :class:`Transition` of the switch speed [m/s].
@@ -550,10 +552,10 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
                 how = "bisection (march)"
                 if hi - lo <= tol * flutter_speed:
                     break
-            if copies > 0:
-                lo, hi, how = _roundoff_check(recs, i, lo, hi, first, march, copies, large, factor)
-        switches[i] = Transition(value=0.5 * (lo + hi) if how not in ("fold", "stability", "onset") else hi,
-                                 low=lo, high=hi, how=how)
+        value = 0.5 * (lo + hi) if how not in ("fold", "stability", "onset") else hi
+        if bisected and copies > 0:  # the bisection's value, the interval its round-off check finds
+            lo, hi, how = _roundoff_check(recs, i, lo, hi, first, march, copies, large, factor)
+        switches[i] = Transition(value=value, low=lo, high=hi, how=how)
     return recs, switches
 
 

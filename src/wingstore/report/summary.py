@@ -14,9 +14,9 @@ from .plan import COLUMNS, MODEL_NAMES, Plan
 #: U/Uf: how far a switch bisected by marching (a row fixed by "bisection (march)") moves with the arithmetic's
 #: round-off where I.C.1's march lies near a basin boundary: up to 0.017 measured between two runs that differ only
 #: in the engine's order of arithmetic (docs/validation.md, the round-off sensitivity of the march-bisected
-#: switches).  Such a row's uncertainty is the larger of this and half its interval: the final bracket, or where the
-#: round-off check of ``analysis.transitions.march_path`` found perturbed copies of the march disagreeing ("round-off
-#: sensitive"), the interval they span.
+#: switches).  Such a row's uncertainty is the larger of this and the distance from its value to the farther end of
+#: its interval: the final bracket, or where the round-off check of ``analysis.transitions.march_path`` found
+#: perturbed copies of the march disagreeing ("round-off sensitive"), the interval they span.
 MARCH_SWITCH_ROUNDOFF = 0.02
 
 
@@ -142,8 +142,8 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
             v, lo, hi, how = c
             vals[m] = round(v, 3) if np.isfinite(v) else "none found"
             half = 0.5 * (hi - lo)
-            if how.startswith("bisection (march)"):
-                half = max(half, MARCH_SWITCH_ROUNDOFF)
+            if how.startswith("bisection (march)"):  # to the farther end: a round-off check widens it unevenly
+                half = max(v - lo, hi - v, MARCH_SWITCH_ROUNDOFF)
             unc[COLUMNS[m]] = round(half, 4) if np.isfinite(v) else None
             hows[m] = how
         else:
