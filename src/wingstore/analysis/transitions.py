@@ -537,9 +537,8 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
             # an attractor that no branch point represents (a torus past a Neimark-Sacker point, chaos, a small
             # motion about the gap), and below it the lower branch itself may cross `large`
             lo, hi, how = u1, u2, "between marched speeds"
-        bisected = march is not None and hi - lo > tol * flutter_speed
-        if bisected:
-            first = None
+        first = None  # the speeds of the bisection's first round
+        if march is not None and hi - lo > tol * flutter_speed:
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
                 first = us if first is None else first
@@ -553,7 +552,7 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
                 if hi - lo <= tol * flutter_speed:
                     break
         value = 0.5 * (lo + hi) if how not in ("fold", "stability", "onset") else hi
-        if bisected and copies > 0:  # the bisection's value, the interval its round-off check finds
+        if first is not None and copies > 0:  # the bisection's value, the interval its round-off check finds
             lo, hi, how = _roundoff_check(recs, i, lo, hi, first, march, copies, large, factor)
         switches[i] = Transition(value=value, low=lo, high=hi, how=how)
     return recs, switches
