@@ -60,6 +60,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .lco import LARGE_AMPLITUDE
+from .roundoff import roundoff_interval, upper_side
 
 __all__ = ["Transition", "point_stability", "stable_stretches", "up_from_branches", "jump_from_branches", "march_path",
            "path_transitions", "seeded_wing_branches", "march_speeds", "beta0_threshold"]
@@ -488,22 +489,10 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
     most ``max_rounds`` rounds, until narrower than ``tol`` × ``flutter_speed``), each speed counted on the side
     whose amplitude it is nearer (in log).
 
-    Round-off check of a bisected switch (``copies`` > 0, with a ``march`` that takes ``perturbation``).  Where
-    I.C.1's march is aperiodic or passes near a basin boundary, which side of ``large`` a record reads can change
-    with the last bits of the arithmetic, so the bisection's bracket (±``tol``) is not what the switch is known to:
-    measured on the wing, the paper model at y_s/c = 0.68, d = 1.5 (records of 0.95 and 0.98 h at 1.05 and
-    1.10 Uf, aperiodic), three full runs that differ only in the engine's order of arithmetic placed the switch at
-    1.110, 1.056 and 1.113 Uf, each with a bracket of ±0.001.  So each bisected switch is marched again from
-    ``copies`` initial conditions that differ from the record's by relative perturbations of 0, 1e-12, 2e-12, …
-    (:data:`ROUNDOFF_PERTURBATION`), in one batch: at the final bracket's two ends, at the bisection's first-round
-    speeds, and at the two records and their neighbours whose amplitudes lie within ``factor`` of ``large`` (the
-    jump rule's threefold change: records nearer the threshold than that, contiguous with the switch).  The switch
-    is known to lie above the highest speed up to which every reading (copies and bisection) is on the lower side,
-    and below the lowest from which every reading is on the upper side.  When that interval is wider than the
-    bracket, the :class:`Transition` takes it as [``low``, ``high``] (``how`` "bisection (march), round-off
-    sensitive"), the value staying the bisection's (the middle of its bracket: the middle of the wider interval
-    would move with where the first round's speeds happen to fall around the bracket, by up to 0.02 U/Uf on the
-    wing); else the bracket stands.
+    Round-off check of a bisected switch (``copies`` > 0, with a ``march`` that takes ``perturbation``): the switch
+    is marched again from perturbed copies of the initial condition, and where they disagree about the side it is
+    given the interval their readings span (``how`` "bisection (march), round-off sensitive"), its value staying
+    the bisection's (``wingstore.analysis.roundoff``).
 
     Returns (records, switches): records [(speed, amplitude, branch)] by speed and, between records i and i+1 on
     different attractors, ``switches[i]`` a :class:`Transition` of the switch speed [m/s].
@@ -542,7 +531,7 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
             for _ in range(max_rounds):
                 us = np.linspace(lo, hi, per_round + 2)[1:-1]
                 first = us if first is None else first
-                k2 = np.flatnonzero(_upper_side(march(us), a1, a2, large))
+                k2 = np.flatnonzero(upper_side(march(us), a1, a2, large))
                 if k2.size:
                     hi = float(us[k2[0]])
                     lo = float(us[k2[0] - 1]) if k2[0] > 0 else lo
@@ -553,57 +542,9 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
                     break
         value = 0.5 * (lo + hi) if how not in ("fold", "stability", "onset") else hi
         if first is not None and copies > 0:  # the bisection's value, the interval its round-off check finds
-            lo, hi, how = _roundoff_check(recs, i, lo, hi, first, march, copies, large, factor)
+            lo, hi, how = roundoff_interval(recs, i, lo, hi, first, march, copies, large, factor)
         switches[i] = Transition(value=value, low=lo, high=hi, how=how)
     return recs, switches
-
-
-#: relative perturbation of the initial condition between the copies of :func:`march_path`'s round-off check:
-#: far above the round-off of one step (1e-16) and far below any physical change of the initial condition
-ROUNDOFF_PERTURBATION = 1e-12
-
-
-def _upper_side(amplitudes, a1: float, a2: float, large: float) -> np.ndarray:
-    """Which marched amplitudes lie on the side of the upper record (amplitude a2) of a switch from a1: across
-    ``large`` the class, else the nearer amplitude in log."""
-    aa = np.nan_to_num(np.asarray(amplitudes, float))
-    if (a1 < large) != (a2 < large):
-        return (aa >= large) == (a2 >= large)
-    return np.abs(np.log((aa + 1e-3) / (a2 + 1e-3))) < np.abs(np.log((aa + 1e-3) / (a1 + 1e-3)))
-
-
-def _roundoff_check(recs, i: int, lo: float, hi: float, first, march, copies: int, large: float, factor: float):
-    """The round-off check of the switch between records i and i+1 bisected to [lo, hi] (:func:`march_path`;
-    ``first`` the speeds of the bisection's first round): (lo, hi, how), widened to the interval where perturbed
-    copies of the march disagree about the side."""
-    how = "bisection (march)"
-    (u1, a1, _), (u2, a2, _) = recs[i], recs[i + 1]
-    near = lambda a: large / factor <= a <= large * factor  # noqa: E731
-    speeds = [lo, hi, u1, u2, *first]
-    j = i - 1
-    while j >= 0 and near(recs[j][1]) and near(recs[j + 1][1]):
-        speeds.append(recs[j][0])
-        j -= 1
-    j = i + 2
-    while j < len(recs) and near(recs[j][1]) and near(recs[j - 1][1]):
-        speeds.append(recs[j][0])
-        j += 1
-    speeds = np.array(sorted(set(speeds)))
-    eps = ROUNDOFF_PERTURBATION * np.arange(int(copies))
-    us = np.repeat(speeds, eps.size)
-    upper = _upper_side(march(us, perturbation=np.tile(eps, speeds.size)), a1, a2, large).reshape(speeds.size, -1)
-    all_low, all_up = ~upper.any(axis=1), upper.all(axis=1)
-    all_up[speeds == lo] = False  # the bisection's own readings: lo on the lower side, hi on the upper
-    all_low[speeds == hi] = False
-    # below the switch every reading lower, above it every reading upper: the speeds where that holds
-    n_low = int(np.argmin(all_low)) if not all_low.all() else speeds.size  # leading all-lower speeds
-    n_up = int(np.argmin(all_up[::-1])) if not all_up.all() else speeds.size  # trailing all-upper speeds
-    low = float(speeds[n_low - 1]) if n_low else float(speeds[0])
-    high = float(speeds[speeds.size - n_up]) if n_up else float(speeds[-1])
-    if low >= lo and high <= hi:
-        return lo, hi, how
-    return min(lo, low), max(hi, high), "bisection (march), round-off sensitive"
-
 
 def path_transitions(ds, flutter_speed: float, ic: str = "IC1", march=None, large: float = LARGE_AMPLITUDE,
                      fit_span: float = 2 / 29, factor: float = 3.0, tol: float = 0.002, copies: int = 0) -> dict:
