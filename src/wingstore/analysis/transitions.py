@@ -546,6 +546,7 @@ def march_path(ds, flutter_speed: float, ic: str = "IC1", march=None, large: flo
         switches[i] = Transition(value=value, low=lo, high=hi, how=how)
     return recs, switches
 
+
 def path_transitions(ds, flutter_speed: float, ic: str = "IC1", march=None, large: float = LARGE_AMPLITUDE,
                      fit_span: float = 2 / 29, factor: float = 3.0, tol: float = 0.002, copies: int = 0) -> dict:
     """Up and the jump [m/s] by the marched rules (``wingstore.analysis.lco``, docs/conventions.md) applied to
@@ -559,8 +560,8 @@ def path_transitions(ds, flutter_speed: float, ic: str = "IC1", march=None, larg
       its uncertainty.
     * The jump: the first switch onto an amplitude ≥ ``large`` and ≥ ``factor`` times the one before.
 
-    ``tol``, ``march`` and ``copies`` (the round-off check of each bisected switch): as :func:`march_path`.  Returns {"up": Transition, "jump": Transition, "records": ...,
-    "switches": ...} (speeds in m/s).
+    ``tol``, ``march`` and ``copies`` (the round-off check of each bisected switch): as :func:`march_path`.
+    Returns {"up": Transition, "jump": Transition, "records": ..., "switches": ...} (speeds in m/s).
     """
     recs, sw = march_path(ds, flutter_speed, ic, march, large, tol=tol, copies=copies, factor=factor)
     out = {"records": recs, "switches": sw}
