@@ -158,15 +158,14 @@ def test_a_round_off_sensitive_switch_is_given_the_interval_its_copies_span(hove
 
     sw = tr.march_path(_two_attractors(), 20.0, march=march, tol=0.002, copies=4)[1][0]
     assert any(asked) and not all(asked)  # the bisection and one batch of copies
+    plain = tr.march_path(_two_attractors(), 20.0, march=march, tol=0.002)[1][0]  # copies=0: the bisection alone
     if hover:
         assert sw.how == "bisection (march), round-off sensitive", sw
         assert sw.low == pytest.approx(20.0 + 5.0 * 2 / 6) and sw.high == pytest.approx(20.0 + 5.0 * 4 / 6), sw
-        plain = tr.march_path(_two_attractors(), 20.0, march=lambda us: march(us), tol=0.002)[1][0]
         assert sw.value == plain.value and 22.0 <= sw.value <= 23.0  # the bisection's, unchanged by the check
     else:
         assert sw.how == "bisection (march)" and sw.low <= 22.3 <= sw.high, sw
         assert sw.high - sw.low <= 0.002 * 20.0 + 1e-9
-    plain = tr.march_path(_two_attractors(), 20.0, march=lambda us: march(us), tol=0.002)[1][0]  # copies=0
     assert plain.how == "bisection (march)" and plain.high - plain.low <= 0.002 * 20.0 + 1e-9
 
 @pytest.mark.parametrize("every", [1, 7])
