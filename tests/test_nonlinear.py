@@ -251,6 +251,83 @@ def test_up_without_freeplay_extrapolates_from_the_first_sustained_record():
     assert float(up.sel(store_span=0.68, gap_ratio=0.5)) == transition_speed(r, gapped)
 
 
+def test_the_grid_estimates_get_the_interval_their_perturbed_copies_span(monkeypatch):
+    """The round-off check of the grid's Up and jump (``transition_table(..., study=, copies=)``): on the full
+    report's grid with a 0.3 h gap-limited LCO below a large branch from 1.0 Uf (d = 0.5), the first large record
+    reads small when marched again from copies of its initial condition perturbed by 2e-12 or more (a round-off
+    draw, as the large-deflection model's at y_s/c = 0.42, d = 1.5, 1.052 Uf), so Up and the jump are known only to
+    the interval between the grid's estimates with either reading, each taken by ``lco.transition_speed`` and
+    ``lco.jump`` on the records so changed; the copies re-march only the records within three grid steps of the
+    estimates, from I.C.1 scaled by 1 + 0, 1e-12, 2e-12, 3e-12.  Without freeplay (d = 0, no reading
+    perturbation-dependent) the interval is the estimate itself."""
+    import xarray as xr
+
+    import wingstore.sweep.cases as sc
+    from wingstore.analysis.lco import jump, transition_speed
+    from wingstore.config import InitialCondition
+    from wingstore.report.summary import transition_table
+
+    r = 0.5 + np.arange(30) / 29
+    smooth = np.where(r > 1.0, 3 * np.sqrt(np.clip(r - 1.0, 0, None)), 1e-5)
+    gapped = np.where(r > 1.0, np.maximum(smooth, 1.5), 0.3)
+    first = int(np.argmax(gapped >= 1.0))  # the first large record of d = 0.5 (r = 1.017)
+    n = r.size
+    ic1 = InitialCondition.paper(1)
+    cols = {"store_span": np.full(2 * n, 0.68), "gap_ratio": np.repeat([0.0, 0.5], n), "ic": np.full(2 * n, "IC1"),
+            "speed_ratio": np.tile(r, 2), "speed": 20.0 * np.tile(r, 2), "flutter_speed": np.full(2 * n, 20.0),
+            "beta0": np.full(2 * n, ic1.beta_deg), "tip0_over_h": np.full(2 * n, ic1.tip_over_h),
+            "w_tip_rms_over_h": np.concatenate([smooth, gapped]), "status": np.full(2 * n, "ok")}
+    ds = xr.Dataset({k: ("case", v) for k, v in cols.items()})
+    asked = []
+
+    def run_batch(study, rows):
+        asked.extend(rows)
+        eps = np.array([x["tip0_over_h"] / ic1.tip_over_h - 1 for x in rows])
+        case = np.array([x["case"] for x in rows])
+        amp = ds["w_tip_rms_over_h"].values[case].copy()
+        amp[(case == n + first) & (eps > 1.5e-12)] = 0.3
+        return {"status": np.full(len(rows), "ok"), "w_tip_rms_over_h": amp}
+
+    monkeypatch.setattr(sc, "run_batch", run_batch)
+    t = transition_table(ds, study=object(), copies=4)
+    assert t.attrs["roundoff_copies"] == 4
+    e = sorted({round(x["tip0_over_h"] / ic1.tip_over_h - 1, 15) for x in asked})
+    assert np.allclose(e, [0, 1e-12, 2e-12, 3e-12], rtol=0, atol=1e-16)
+    assert all(x["beta0"] == pytest.approx(ic1.beta_deg * x["tip0_over_h"] / ic1.tip_over_h, rel=1e-15, abs=0)
+               for x in asked)
+    assert all(abs(int(x["case"]) % n - first) <= 4 for x in asked if x["gap_ratio"] == 0.5)  # the window only
+    drawn = gapped.copy()
+    drawn[first] = 0.3
+    g = t.sel(store_span=0.68, gap_ratio=0.5)
+    up0, up1 = transition_speed(r, gapped), transition_speed(r, drawn)
+    assert up1 > up0 + 0.5 / 29  # the draw moves the estimate by a grid step
+    assert float(g["up_over_uf"]) == up0
+    assert (float(g["up_roundoff_low"]), float(g["up_roundoff_high"])) == (up0, up1)
+    assert (float(g["jump_high_roundoff_low"]), float(g["jump_high_roundoff_high"])) == (jump(r, gapped)[1],
+                                                                                           jump(r, drawn)[1])
+    c = t.sel(store_span=0.68, gap_ratio=0.0)
+    assert float(c["up_roundoff_low"]) == float(c["up_roundoff_high"]) == float(c["up_over_uf"])
+
+
+def test_continuation_agrees_with_the_grid_within_a_step_of_its_round_off_interval():
+    """``report.summary.continuation_agreement``: a continuation value 0.04 above the grid's estimate is beyond one
+    grid step (1/29) of it, but within a step of the estimate's round-off interval when the grid's copies reach
+    0.02 higher; rows without a marched estimate (the quick run) and string values ("none found") are no pair."""
+    from wingstore.report.summary import continuation_agreement
+
+    step = 1 / 29
+    rows = [{"quantity": "Up/Uf, a", "paper_method": 1.092, "converged": 1.0, "large_deflection": "none found",
+             "marched": {"paper_method": 1.052, "converged": 1.0, "large_deflection": 1.1}},
+            {"quantity": "Up/Uf, b", "paper_method": 1.092, "converged": 1.2, "large_deflection": None,
+             "marched": {"paper_method": 1.052, "converged": 1.1, "large_deflection": None},
+             "marched_roundoff": {"paper_method": [1.052, 1.072], "converged": None, "large_deflection": None}},
+            {"quantity": "Up/Uf, quick", "paper_method": 1.0, "marched": {"paper_method": None}}]
+    a = continuation_agreement(rows, step)
+    assert (a["pairs"], a["within_step"]) == (4, 2)
+    assert [(b["quantity"], b["model"]) for b in a["beyond"]] == [("Up/Uf, a", "paper"), ("Up/Uf, b", "converged")]
+    assert a["beyond"][0]["beyond_step"] == pytest.approx(0.04 - step, abs=1e-4)
+
+
 def test_poincare_section_of_a_limit_cycle():
     from wingstore.analysis.lco import poincare_points
 

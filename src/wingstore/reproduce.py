@@ -57,7 +57,7 @@ from .report.branch_studies import basin_study, beta0_thresholds, branch_studies
 from .report.plan import MODEL_NAMES, Plan, plan
 from .report.studies import (aero_study, beta0_study, experiment_spectrum_study, histories_study,
                              linear_studies, rest_angle_study, static_study)
-from .report.summary import _sel, _suffix, summarise, transition_table
+from .report.summary import _sel, _suffix, continuation_agreement, summarise, transition_table
 
 __all__ = ["Plan", "plan", "reproduce", "MODEL_NAMES"]
 
@@ -119,10 +119,13 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
         # the models beside the paper's: I.C.1 only (what their rows and overlays use: the nonlinear study's
         # amplitudes, Up and the jumps, the I.C.1 overlays of Figs. 5, 8-10, 17, 25-26)
         sweep = p.sweep if m == "paper" else replace(p.sweep, initial_conditions=(1,))
-        study = Study(model=cfgs[m], sweep=sweep)
+        study = Study(config=cfgs[m], sweep=sweep)
         ds[f"sweep{sfx}"] = run_sweep(study, out / f"sweep{sfx}", workers=workers or 0, progress=progress,
                                       uf={s: uf[m][s] for s in sweep.store_spans}, replace=True)
-        ds[f"transition{sfx}"] = transition_table(ds[f"sweep{sfx}"], config=cfgs[m])
+        # the grid's estimates of the comparison table's rows with their round-off check (the grid resolves them)
+        ds[f"transition{sfx}"] = transition_table(ds[f"sweep{sfx}"], config=cfgs[m], study=study,
+                                                  copies=p.roundoff_copies if p.resolves_grids else 0,
+                                                  spans=tuple(paper.UP_OVER_UF))
         timings[f"sweep_{m}_s"] = time.perf_counter() - t
         t = time.perf_counter()
         ds[f"histories{sfx}"] = histories_study(cfgs[m], uf[m], p.history_duration, progress, lyapunov=m == "paper")
@@ -186,6 +189,8 @@ def reproduce(out_dir, quick: bool = False, progress: bool = True, workers: int 
                "timings": timings, "data": sorted([*files.values(), *branch_files,
                                                    *(f"sweep{_suffix(m)}/sweep.nc" for m in MODEL_NAMES)]),
                "figures": [f["png"] for f in figures if f.get("png")]}
+    if p.resolves_grids:
+        summary["continuation_vs_march"] = continuation_agreement(rows, float(np.diff(p.sweep.speed_ratios).max()))
     if readings is not None:
         summary["inplane_readings"] = readings
     atomic_write_text(out / "summary.json", json.dumps(jsonable(summary), indent=2, allow_nan=False))

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ROUNDOFF_PERTURBATION", "upper_side", "roundoff_interval"]
+__all__ = ["ROUNDOFF_PERTURBATION", "upper_side", "roundoff_interval", "grid_window", "grid_interval"]
 
 
 #: relative perturbation of the initial condition between the copies of the round-off check:
@@ -72,3 +72,42 @@ def roundoff_interval(recs, i: int, lo: float, hi: float, first, march, copies: 
     if low >= lo and high <= hi:
         return lo, hi, how
     return min(lo, low), max(hi, high), "bisection (march), round-off sensitive"
+
+
+def grid_window(speeds, estimates, window: int = 3) -> np.ndarray:
+    """Indices of the (sorted) grid ``speeds`` within ``window`` grid steps of any finite value of ``estimates``:
+    the records whose reading a marched grid estimate (:func:`grid_interval`) can depend on."""
+    u = np.asarray(speeds, float)
+    keep = np.zeros(u.size, bool)
+    for e in np.atleast_1d(np.asarray(estimates, float)):
+        if np.isfinite(e):
+            k = int(np.argmin(np.abs(u - e)))
+            keep[max(0, k - window): k + window + 1] = True
+    return np.flatnonzero(keep)
+
+
+def grid_interval(speeds, amplitudes, indices, readings, estimate):
+    """The round-off interval of a marched grid estimate: ``estimate(speeds, amplitudes)`` (a float or None) of the
+    grid as marched and of each copy, the copy's ``readings`` (copies, len(indices)) replacing the records at
+    ``indices``; returns (low, high, n_none): the extremes of the finite estimates (NaN when there is none) and how
+    many of the grid and its copies gave none.
+
+    Why.  A grid estimate (``wingstore.analysis.lco.transition_speed``: where the extrapolated large-LCO branch of
+    the I.C.1 records meets zero; ``jump``: the first threefold rise onto it) reads one record per speed, and near a
+    basin boundary or on an aperiodic motion which side that record lands on is a round-off draw (module
+    docstring), so the grid's step is not what the estimate is known to: its copies, marched from perturbed
+    initial conditions, give the spread that the arithmetic alone leaves.
+    """
+    u = np.asarray(speeds, float)
+    a = np.asarray(amplitudes, float)
+    idx = np.asarray(indices, int)
+    vals = [estimate(u, a)]
+    for r in np.atleast_2d(np.asarray(readings, float)):
+        ac = a.copy()
+        ac[idx] = r
+        vals.append(estimate(u, ac))
+    fin = np.array([v for v in vals if v is not None and np.isfinite(v)], float)
+    n_none = len(vals) - fin.size
+    if not fin.size:
+        return np.nan, np.nan, n_none
+    return float(fin.min()), float(fin.max()), n_none

@@ -24,21 +24,32 @@ def _close(values, target, tol: float = 1e-6) -> np.ndarray:
     return np.abs(np.asarray(values, float) - target) <= tol * max(1.0, abs(target))
 
 
-def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = None):
-    """Up/Uf (section IV.B.1 of the paper) and the jump interval of every (span, gap) from the sweep table."""
-    from ..analysis.lco import branch_amplitude, jump, transition_speed
+def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = None, *, study=None, copies: int = 0,
+                     spans=None):
+    """Up/Uf (section IV.B.1 of the paper) and the jump interval of every (span, gap) from the sweep table.
 
-    spans = np.unique(sweep_ds["store_span"].values)
+    With ``study`` (the sweep's :class:`~wingstore.config.Study`) and ``copies`` > 0, each estimate of the
+    ``spans`` given (default all) gets its round-off interval (``up_roundoff_low`` / ``_high``,
+    ``jump_high_roundoff_low`` / ``_high``; ``analysis.roundoff.grid_interval``): the records within three grid
+    steps of it are marched again, in one batch by the sweep's own ``run_batch``, from ``copies`` copies of their
+    initial condition at relative perturbations 0, 1e-12, 2e-12, …, and the estimate is taken again from each copy.
+    """
+    from ..analysis.lco import branch_amplitude, jump, transition_speed
+    from ..analysis.roundoff import ROUNDOFF_PERTURBATION, grid_interval, grid_window
+
+    spans_all = np.unique(sweep_ds["store_span"].values)
     gaps = np.unique(sweep_ds["gap_ratio"].values)
-    up = np.full((spans.size, gaps.size), np.nan)
-    jlo = np.full_like(up, np.nan)
-    jhi = np.full_like(up, np.nan)
-    for i, s in enumerate(spans):
+    up = np.full((spans_all.size, gaps.size), np.nan)
+    jlo, jhi = np.full_like(up, np.nan), np.full_like(up, np.nan)
+    rnd = {k: np.full_like(up, np.nan) for k in ("up_lo", "up_hi", "jump_lo", "jump_hi")}
+    checks = []
+    for i, s in enumerate(spans_all):
         for j, d in enumerate(gaps):
-            sel = _close(sweep_ds["store_span"].values, s) & _close(sweep_ds["gap_ratio"].values, d) & \
-                  (sweep_ds["ic"].values == ic)
-            if not sel.any():
+            sel = np.flatnonzero(_close(sweep_ds["store_span"].values, s) & _close(sweep_ds["gap_ratio"].values, d)
+                                 & (sweep_ds["ic"].values == ic))
+            if not sel.size:
                 continue
+            sel = sel[np.argsort(sweep_ds["speed_ratio"].values[sel], kind="stable")]
             r = sweep_ds["speed_ratio"].values[sel]
             a = sweep_ds["w_tip_rms_over_h"].values[sel]
             if "status" in sweep_ds:  # a diverged record has no LCO amplitude, but it left every bound: large
@@ -48,14 +59,52 @@ def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = Non
             jj = jump(r, a)
             if jj is not None:
                 jlo[i, j], jhi[i, j] = jj
+            if study is not None and copies > 0 and (spans is None or _close(spans, s).any()):
+                idx = grid_window(r, [up[i, j], jhi[i, j]])
+                if idx.size:
+                    checks.append((i, j, d, r, a, sel[idx], idx))
+    if checks:
+        eps = ROUNDOFF_PERTURBATION * np.arange(int(copies))
+        rows = [_perturbed_row(sweep_ds, int(c), e) for *_, cases, _ in checks for c in cases for e in eps]
+        from ..sweep.cases import run_batch
+
+        res = run_batch(study, rows)
+        amp = np.where(res["status"] == "diverged", np.inf, res["w_tip_rms_over_h"])
+        k = 0
+        for i, j, d, r, a, cases, idx in checks:
+            readings = amp[k: k + cases.size * eps.size].reshape(cases.size, eps.size).T
+            k += cases.size * eps.size
+            rnd["up_lo"][i, j], rnd["up_hi"][i, j], _ = grid_interval(
+                r, a, idx, readings, lambda uu, aa, d=d: transition_speed(uu, aa, large=branch_amplitude(d)))
+            rnd["jump_lo"][i, j], rnd["jump_hi"][i, j], _ = grid_interval(
+                r, a, idx, readings, lambda uu, aa: (jump(uu, aa) or (None, None))[1])
     dims = ("store_span", "gap_ratio")
-    return table_dataset("store_span", {
+    data = {
         "up_over_uf": (dims, up, "1", "transition velocity Up/Uf (extrapolated supercritical amplitude meets zero)"),
         "jump_low": (dims, jlo, "1", "U/Uf just below the amplitude jump"),
         "jump_high": (dims, jhi, "1", "U/Uf just above the amplitude jump"),
-    }, coords={"store_span": (spans, "1", "store location y_s/c"),
-               "gap_ratio": (("gap_ratio",), gaps, "1", "freeplay gap d")},
-        attrs={**provenance(config), "initial_condition": ic})
+    }
+    if checks:
+        for name, lo, hi, what in (("up", "up_lo", "up_hi", "Up/Uf"), ("jump_high", "jump_lo", "jump_hi",
+                                                                        "the jump's upper U/Uf")):
+            for end, key in (("low", lo), ("high", hi)):
+                data[f"{name}_roundoff_{end}"] = (dims, rnd[key], "1", f"{end}est estimate of {what} over the grid "
+                                                  "and its perturbed copies near it (round-off check; NaN: none)")
+    return table_dataset("store_span", data, coords={"store_span": (spans_all, "1", "store location y_s/c"),
+                                                     "gap_ratio": (("gap_ratio",), gaps, "1", "freeplay gap d")},
+                         attrs={**provenance(config), "initial_condition": ic,
+                                "roundoff_copies": int(copies) if checks else 0})
+
+
+def _perturbed_row(sweep_ds, case: int, eps: float) -> dict:
+    """The sweep's row ``case`` (:data:`~wingstore.sweep.cases.CASE_COLUMNS`) with its initial condition scaled by
+    1 + ``eps`` (a copy of the round-off check)."""
+    from ..sweep.cases import CASE_COLUMNS
+
+    row = {k: sweep_ds[k].values[case].item() for k in CASE_COLUMNS}
+    row["tip0_over_h"] *= 1 + eps
+    row["beta0"] *= 1 + eps
+    return row | {"case": case}
 
 
 # --- the comparison table -------------------------------------------------------------------------
@@ -133,7 +182,23 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
         c = _sel(_sel(c, "store_span", s), "gap_ratio", d)
         return tuple(float(c[f"{name}_{k}"]) for k in ("over_uf", "low", "high")) + (str(c[f"{name}_how"].values),)
 
+    def grid_roundoff(m, var, s, d):
+        """The round-off interval [low, high] of a marched grid estimate (``transition_table``), or None."""
+        t = tr[m]
+        if f"{var}_roundoff_low" not in t:
+            return None
+        t = _sel(_sel(t, "store_span", s), "gap_ratio", d)
+        lo, hi = float(t[f"{var}_roundoff_low"]), float(t[f"{var}_roundoff_high"])
+        return [round(lo, 4), round(hi, 4)] if np.isfinite(lo) else None
+
+    def mark(m, value, interval):
+        text = f"{m} {value}"
+        if interval is not None and interval[0] < interval[1]:
+            text += f" (round-off copies {interval[0]:.3f}-{interval[1]:.3f})"
+        return text
+
     def continued(quantity, pv, name, s, d, marched: dict):
+        var = {"up": "up", "jump": "jump_high"}[name]
         vals, marks, unc, hows = {}, {}, {}, {}
         for m in MODEL_NAMES:
             c = cont(m, name, s, d)
@@ -147,16 +212,20 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
             unc[COLUMNS[m]] = round(half, 4) if np.isfinite(v) else None
             hows[m] = how
         else:
+            spread = {}
             for m in MODEL_NAMES:
                 mv = marched[m]
                 marks[COLUMNS[m]] = (mv if isinstance(mv, str) else round(mv, 3)) if p.resolves_grids else None
+                spread[COLUMNS[m]] = grid_roundoff(m, var, s, d) if p.resolves_grids else None
             note = ("from continuation (analysis.transitions): " + "; ".join(
                 f"{m}: {hows[m]}" + (f", +/- {unc[COLUMNS[m]]:.3f}" if unc[COLUMNS[m]] is not None else "")
                 for m in MODEL_NAMES) + ". Marched estimate (the sweep's grid): " + (
-                ", ".join(f"{m} {marks[COLUMNS[m]]}" for m in MODEL_NAMES) if p.resolves_grids else
-                "not resolved at quick resolution (5 speeds)"))
+                ", ".join(mark(m, marks[COLUMNS[m]], spread[COLUMNS[m]]) for m in MODEL_NAMES) if p.resolves_grids
+                else "not resolved at quick resolution (5 speeds)"))
             add(quantity, pv, vals, "", note)
             rows[-1] |= {"uncertainty": unc, "marched": marks}
+            if any(v is not None for v in spread.values()):
+                rows[-1]["marched_roundoff"] = spread
             return
         add(quantity, pv, {m: marched[m] for m in MODEL_NAMES}, "", resolved=p.resolves_grids,
             reason=unresolved_grid)
@@ -239,3 +308,25 @@ def summarise(ds: dict, p: Plan, modes_hz: np.ndarray, cfg: ModelConfig) -> list
 
 def _suffix(model: str) -> str:
     return "" if model == "paper" else "_" + model.replace("-", "_")
+
+
+def continuation_agreement(rows: list[dict], step: float) -> dict:
+    """Up and the jump speeds from continuation against the marched grid's estimates of the same rows: each pair of
+    a model's value and its marched estimate agrees when the value lies within one grid ``step`` (U/Uf) of the
+    estimate, or of its round-off interval where the grid's copies gave one (``transition_table``'s check: the
+    grid's reading itself a round-off draw).  Returns the counts and the pairs beyond."""
+    pairs, beyond = 0, []
+    for r in rows:
+        if not r.get("marched"):
+            continue
+        for m, col in COLUMNS.items():
+            v, g = r.get(col), r["marched"].get(col)
+            if not (isinstance(v, (int, float)) and isinstance(g, (int, float))):
+                continue
+            lo, hi = (r.get("marched_roundoff") or {}).get(col) or (g, g)
+            pairs += 1
+            miss = max(lo - v, v - hi, 0.0)
+            if miss > step + 1e-9:
+                beyond.append({"quantity": r["quantity"], "model": m, "continuation": v, "marched": g,
+                               "marched_roundoff": [lo, hi], "beyond_step": round(miss - step, 4)})
+    return {"grid_step": step, "pairs": pairs, "within_step": pairs - len(beyond), "beyond": beyond}
