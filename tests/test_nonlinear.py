@@ -257,7 +257,7 @@ def test_the_grid_estimates_get_the_interval_their_perturbed_copies_span(monkeyp
     reads small when marched again from copies of its initial condition perturbed by 2e-12 or more (a round-off
     draw, as the large-deflection model's at y_s/c = 0.42, d = 1.5, 1.052 Uf), so Up and the jump are known only to
     the interval between the grid's estimates with either reading, each taken by ``lco.transition_speed`` and
-    ``lco.jump`` on the records so changed; the copies re-march only the records within three grid steps of the
+    ``lco.jump`` on the records so changed; the copies re-march only the records within two grid steps of the
     estimates, from I.C.1 scaled by 1 + 0, 1e-12, 2e-12, 3e-12.  Without freeplay (d = 0, no reading
     perturbation-dependent) the interval is the estimate itself."""
     import xarray as xr
@@ -295,7 +295,7 @@ def test_the_grid_estimates_get_the_interval_their_perturbed_copies_span(monkeyp
     assert np.allclose(e, [0, 1e-12, 2e-12, 3e-12], rtol=0, atol=1e-16)
     assert all(x["beta0"] == pytest.approx(ic1.beta_deg * x["tip0_over_h"] / ic1.tip_over_h, rel=1e-15, abs=0)
                for x in asked)
-    assert all(abs(int(x["case"]) % n - first) <= 4 for x in asked if x["gap_ratio"] == 0.5)  # the window only
+    assert all(abs(int(x["case"]) % n - first) <= 3 for x in asked if x["gap_ratio"] == 0.5)  # the window only
     drawn = gapped.copy()
     drawn[first] = 0.3
     g = t.sel(store_span=0.68, gap_ratio=0.5)

@@ -17,13 +17,19 @@ side.  When that interval is wider than the bracket it is the switch's [low, hig
 sensitive"), the value staying the bisection's (the middle of its bracket: the middle of the wider interval would
 move with where the first round's speeds happen to fall around the bracket, by up to 0.02 U/Uf on the wing); else
 the bracket stands.
+
+The marched grid's estimates (Up from the extrapolated large-LCO records, the jump from the first threefold rise)
+have the same check (:func:`grid_window`, :func:`grid_interval`): the records within two grid steps of an estimate
+are marched again from the same copies, and the estimate is taken again with each copy's readings; its round-off
+interval is the spread of those estimates.  Measured on the full report's grid, the large-deflection plate at y_s/c
+= 0.42, d = 1.5: the grid's Up 1.052 Uf, its copies' 1.052–1.072.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ROUNDOFF_PERTURBATION", "upper_side", "roundoff_interval", "grid_window", "grid_interval"]
+__all__ = ["ROUNDOFF_PERTURBATION", "GRID_WINDOW", "upper_side", "roundoff_interval", "grid_window", "grid_interval"]
 
 
 #: relative perturbation of the initial condition between the copies of the round-off check:
@@ -74,9 +80,15 @@ def roundoff_interval(recs, i: int, lo: float, hi: float, first, march, copies: 
     return min(lo, low), max(hi, high), "bisection (march), round-off sensitive"
 
 
-def grid_window(speeds, estimates, window: int = 3) -> np.ndarray:
+#: grid steps either side of a grid estimate whose records its round-off check re-marches (:func:`grid_window`): Up
+#: reads the last record below the large branch and the branch's first three (``lco.transition_speed``), the jump
+#: the two records of its rise, and the estimate lies within half a step of one of them
+GRID_WINDOW = 2
+
+
+def grid_window(speeds, estimates, window: int = GRID_WINDOW) -> np.ndarray:
     """Indices of the (sorted) grid ``speeds`` within ``window`` grid steps of any finite value of ``estimates``:
-    the records whose reading a marched grid estimate (:func:`grid_interval`) can depend on."""
+    the records whose reading a marched grid estimate (:func:`grid_interval`) depends on."""
     u = np.asarray(speeds, float)
     keep = np.zeros(u.size, bool)
     for e in np.atleast_1d(np.asarray(estimates, float)):

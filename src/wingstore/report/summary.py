@@ -30,7 +30,7 @@ def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = Non
 
     With ``study`` (the sweep's :class:`~wingstore.config.Study`) and ``copies`` > 0, each estimate of the
     ``spans`` given (default all) gets its round-off interval (``up_roundoff_low`` / ``_high``,
-    ``jump_high_roundoff_low`` / ``_high``; ``analysis.roundoff.grid_interval``): the records within three grid
+    ``jump_high_roundoff_low`` / ``_high``; ``analysis.roundoff.grid_interval``): the records within two grid
     steps of it are marched again, in one batch by the sweep's own ``run_batch``, from ``copies`` copies of their
     initial condition at relative perturbations 0, 1e-12, 2e-12, …, and the estimate is taken again from each copy.
     """
