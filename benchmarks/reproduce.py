@@ -63,12 +63,14 @@ def main() -> None:
     res = {"load_average": [os.getloadavg()[0]]}
     with tempfile.TemporaryDirectory() as d:
         d = Path(args.keep) if args.keep else Path(d)
+        caches = {}  # with --no-fresh the caches of the environment, taken as warm
         if not args.no_fresh:
-            fresh = {"NUMBA_CACHE_DIR": str(d / "numba"), "WINGSTORE_CACHE_DIR": str(d / "models")}
-            res["quick_fresh"] = timed_reproduce(d / "fresh", fresh, quick=True)
-        res["quick_warm"] = timed_reproduce(d / "warm", {}, quick=True)
+            caches = {"NUMBA_CACHE_DIR": str(d / "numba"), "WINGSTORE_CACHE_DIR": str(d / "models")}
+            res["quick_fresh"] = timed_reproduce(d / "fresh", caches, quick=True)
+        # the same caches again: warm (the fresh run filled them), whatever the environment's hold
+        res["quick_warm"] = timed_reproduce(d / "warm", caches, quick=True)
         if args.full:
-            res["full_warm"] = timed_reproduce(d / "full", {}, quick=False)
+            res["full_warm"] = timed_reproduce(d / "full", caches, quick=False)
     if not args.no_paper:
         res["paper_study_seconds"] = paper = paper_study_seconds()
         for name in ("quick_fresh", "quick_warm", "full_warm"):
