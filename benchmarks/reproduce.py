@@ -41,14 +41,17 @@ import importlib.util, json, sys, time
 spec = importlib.util.spec_from_file_location("bench_run", sys.argv[1])
 mod = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(mod)
+mod.paper_study(0.05)  # the kernel compiled (or loaded) and the models built, outside the timing
 print(json.dumps({"seconds": mod.paper_study(10.0)[0]}))
 """
 
 
-def paper_study_seconds() -> float:
-    """The paper study of ``benchmarks/run.py`` in a new process (its kernel compiled by a first short call)."""
+def paper_study_seconds(env: dict) -> float:
+    """The paper study of ``benchmarks/run.py`` in a new process with the caches ``env`` (its kernel compiled and
+    its models built by a first short call, outside the timing)."""
     path = Path(__file__).with_name("run.py")
-    out = subprocess.run([sys.executable, "-c", PAPER_STUDY, str(path)], check=True, capture_output=True, text=True)
+    out = subprocess.run([sys.executable, "-c", PAPER_STUDY, str(path)], env={**os.environ, **env}, check=True,
+                         capture_output=True, text=True)
     return float(json.loads(out.stdout.strip().splitlines()[-1])["seconds"])
 
 
@@ -71,11 +74,11 @@ def main() -> None:
         res["quick_warm"] = timed_reproduce(d / "warm", caches, quick=True)
         if args.full:
             res["full_warm"] = timed_reproduce(d / "full", caches, quick=False)
-    if not args.no_paper:
-        res["paper_study_seconds"] = paper = paper_study_seconds()
-        for name in ("quick_fresh", "quick_warm", "full_warm"):
-            if name in res:
-                res[f"{name}_over_paper_study"] = res[name]["seconds"] / paper
+        if not args.no_paper:  # with the runs' caches, warm
+            res["paper_study_seconds"] = paper = paper_study_seconds(caches)
+            for name in ("quick_fresh", "quick_warm", "full_warm"):
+                if name in res:
+                    res[f"{name}_over_paper_study"] = res[name]["seconds"] / paper
     res["load_average"].append(os.getloadavg()[0])
     if args.json:
         print(json.dumps(res, indent=2))
