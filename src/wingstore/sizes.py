@@ -14,14 +14,14 @@ thread (as the model is built, ``wingstore.threads``), after a warm-up build of 
 the process (``time.process_time``, insensitive to other processes' share of the cores) and the increase
 of its peak resident set over the warm-up's (processes started from a shell; the peak is reset after the
 warm-up, since after ``exec`` ``ru_maxrss`` starts at the parent's size).  Machine: 2-core x86-64 VM
-shared with other jobs, NumPy/SciPy with OpenBLAS.  The measured points are tabled in ``docs/validation.md``
-(reliability: the cost model); the fits:
+shared with other jobs, NumPy 2.4 / SciPy 1.17 with OpenBLAS 0.3.31; each size measured three times, the fit made to
+the medians.  The measured points are tabled in ``docs/validation.md`` (reliability: the cost model); the fits:
 
-* lattice: time t = 5.16e-9 n^3.197 s (an O(n³) eigensolver whose rate falls a little as the matrices
-  leave the cache), memory m = 107 n² bytes (about thirteen dense n x n arrays: A, B, their QZ copies,
-  real and complex eigenvector matrices, the static solves); every point within 9 % of the fit;
-* plate: t = 2.11e-3 n^2.059 s, m = 5.16e4 n^2.134 bytes (n² elements, the sparse factor's fill growing a
-  little faster); every point within 7 %.
+* lattice: time t = 1.15e-9 n^3.314 s (an O(n³) eigensolver whose rate falls a little as the matrices
+  leave the cache), memory m = 90 n² bytes (about eleven dense n x n arrays: A, B, their QZ copies,
+  real and complex eigenvector matrices, the static solves); every median within 10 % of the fit;
+* plate: t = 1.32e-3 n^2.006 s, m = 5.17e4 n^2.134 bytes (n² elements, the sparse factor's fill growing a
+  little faster); every median within 13 % (time) and 3 % (memory).
 
 Other machines differ in speed (the time estimate is the measuring machine's CPU time), much less in memory.
 
@@ -41,10 +41,10 @@ __all__ = ["Estimate", "lattice_estimate", "plate_estimate", "memory_limit", "MA
 MAX_BUILD_SECONDS = 3600.0
 
 #: (coefficient, exponent) of the fits in the module docstring: seconds and bytes against n
-LATTICE_SECONDS = (5.161e-9, 3.197)
-LATTICE_BYTES = (107.0, 2.0)
-PLATE_SECONDS = (2.113e-3, 2.059)
-PLATE_BYTES = (5.162e4, 2.134)
+LATTICE_SECONDS = (1.1465e-9, 3.3140)
+LATTICE_BYTES = (90.04, 2.0)
+PLATE_SECONDS = (1.3228e-3, 2.0055)
+PLATE_BYTES = (5.1675e4, 2.1344)
 
 
 def memory_limit() -> int:
