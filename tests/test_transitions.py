@@ -135,6 +135,20 @@ def _two_attractors():
     return _with_records(ds, [20.0, 25.0], [0, 1], [0.5, 4.0])
 
 
+def test_a_copy_of_the_round_off_check_scales_every_part_of_the_initial_condition():
+    """``InitialCondition.scaled`` (the one definition of the round-off check's copies, used by the bisection's
+    marches and the grid's re-marches): every displacement and angle times the factor, the name kept; the paper's
+    I.C.1 times 1 + 1e-12 is its tip times exactly that (the arithmetic the copies did before)."""
+    from wingstore.config import InitialCondition
+
+    ic = InitialCondition(tip_over_h=0.2, beta_deg=1.5, q=(1e-3, -2e-3), store_betas_deg=(1.0, -0.5), name="x")
+    c = ic.scaled(2.0)
+    assert (c.tip_over_h, c.beta_deg, c.q, c.store_betas_deg, c.name) == (0.4, 3.0, (2e-3, -4e-3), (2.0, -1.0), "x")
+    one = InitialCondition.paper(1)
+    assert one.scaled(1 + 1e-12).tip_over_h == one.tip_over_h * (1 + 1e-12) != one.tip_over_h
+    assert InitialCondition(tip_over_h=0.2).scaled(3.0).q is None
+
+
 @pytest.mark.parametrize("hover", [False, True])
 def test_a_round_off_sensitive_switch_is_given_the_interval_its_copies_span(hover):
     """The round-off check of a bisected switch (``copies``): perturbed copies of the march re-read the bracket's

@@ -360,8 +360,7 @@ def march_speeds(config, *, store_span: float, gap_ratio: float, ic: int = 1, du
 
     def march(speeds, perturbation=None):
         eps = np.zeros(len(speeds)) if perturbation is None else np.asarray(perturbation, float)
-        ics = [base if e == 0 else replace(base, tip_over_h=base.tip_over_h * (1 + e),
-                                           beta_deg=base.beta_deg * (1 + e)) for e in eps]
+        ics = [base if e == 0 else base.scaled(1 + e) for e in eps]
         cases = [Case(store_span=store_span, speed=float(u), gap_ratio=gap_ratio, ic=c) for u, c in zip(speeds, ics)]
         return lco_metrics(simulate(cases, config=config, duration=duration)).w_tip_rms_over_h
 

@@ -72,6 +72,14 @@ class InitialCondition:
             raise ConfigError("ic: the paper's initial conditions are 1, 2 and 3")
         return cls(**paper.INITIAL_CONDITION_VALUES[number])
 
+    def scaled(self, factor: float) -> "InitialCondition":
+        """This initial condition with every displacement and angle multiplied by ``factor`` (the round-off
+        check's copies, ``wingstore.analysis.roundoff``, are ``scaled(1 + eps)``)."""
+        return dataclasses.replace(self, tip_over_h=self.tip_over_h * factor, beta_deg=self.beta_deg * factor,
+                       q=None if self.q is None else tuple(v * factor for v in self.q),
+                       store_betas_deg=None if self.store_betas_deg is None else
+                       tuple(b * factor for b in self.store_betas_deg))
+
 
 @configuration
 @dataclass(frozen=True, kw_only=True)

@@ -98,13 +98,13 @@ def transition_table(sweep_ds, ic: str = "IC1", config: ModelConfig | None = Non
 
 def _perturbed_row(sweep_ds, case: int, eps: float) -> dict:
     """The sweep's row ``case`` (:data:`~wingstore.sweep.cases.CASE_COLUMNS`) with its initial condition scaled by
-    1 + ``eps`` (a copy of the round-off check)."""
+    1 + ``eps`` (a copy of the round-off check, ``InitialCondition.scaled``)."""
+    from ..config import InitialCondition
     from ..sweep.cases import CASE_COLUMNS
 
     row = {k: sweep_ds[k].values[case].item() for k in CASE_COLUMNS}
-    row["tip0_over_h"] *= 1 + eps
-    row["beta0"] *= 1 + eps
-    return row | {"case": case}
+    ic = InitialCondition(tip_over_h=row["tip0_over_h"], beta_deg=row["beta0"]).scaled(1 + eps)
+    return row | {"tip0_over_h": ic.tip_over_h, "beta0": ic.beta_deg, "case": case}
 
 
 # --- the comparison table -------------------------------------------------------------------------
